@@ -1,0 +1,57 @@
+# One test program per layer (tests/<layer>/*.cpp), each linked with a shared Catch2 main, plus a
+# build-only check that every public header compiles on its own.
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+add_library(dpa_catch_main OBJECT main.cpp)
+target_link_libraries(dpa_catch_main PUBLIC Catch2::Catch2)
+
+add_library(dpa_test_support INTERFACE)
+target_include_directories(dpa_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(dpa_test_support INTERFACE DPA_REFERENCE_DATA_DIR="${DPA_REFERENCE_DATA_DIR}")
+target_link_libraries(dpa_test_support INTERFACE dpa::dpa dpa_warnings Catch2::Catch2)
+
+# Optional oracles: libsvm (tests only) and nanoflann.
+find_library(DPA_LIBSVM svm)
+find_path(DPA_LIBSVM_INCLUDE libsvm/svm.h)
+
+function(dpa_add_layer_tests layer)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/*.cpp)
+  if(NOT sources)
+    return()
+  endif()
+  set(target dpa_tests_${layer})
+  add_executable(${target} ${sources} $<TARGET_OBJECTS:dpa_catch_main>)
+  target_link_libraries(${target} PRIVATE dpa_test_support ${ARGN})
+  catch_discover_tests(${target} TEST_PREFIX "${layer}: " PROPERTIES TIMEOUT 600
+    DISCOVERY_TIMEOUT 60)
+endfunction()
+
+dpa_add_layer_tests(core)
+dpa_add_layer_tests(learn)
+dpa_add_layer_tests(ppddl)
+dpa_add_layer_tests(planning)
+dpa_add_layer_tests(abstraction)
+dpa_add_layer_tests(options)
+dpa_add_layer_tests(envs)
+dpa_add_layer_tests(io)
+dpa_add_layer_tests(agent)
+if(TARGET dpa_tests_learn AND DPA_LIBSVM AND DPA_LIBSVM_INCLUDE)
+  target_link_libraries(dpa_tests_learn PRIVATE ${DPA_LIBSVM})
+  target_compile_definitions(dpa_tests_learn PRIVATE DPA_HAVE_LIBSVM=1)
+endif()
+
+# Every header of include/ compiles alone: one generated translation unit per header, built as part
+# of the tests (a header that misses an include fails the build).
+file(GLOB_RECURSE dpa_public_headers CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}/include
+  ${PROJECT_SOURCE_DIR}/include/dpa/*.hpp)
+set(header_units)
+foreach(header IN LISTS dpa_public_headers)
+  string(MAKE_C_IDENTIFIER "${header}" id)
+  set(unit ${CMAKE_CURRENT_BINARY_DIR}/header_check/${id}.cpp)
+  file(CONFIGURE OUTPUT ${unit} CONTENT "#include <${header}>\n#include <${header}>  // and the include guard works\n")
+  list(APPEND header_units ${unit})
+endforeach()
+add_library(dpa_header_check OBJECT ${header_units})
+target_link_libraries(dpa_header_check PRIVATE dpa::dpa dpa_warnings)
+target_compile_options(dpa_header_check PRIVATE -O0)
