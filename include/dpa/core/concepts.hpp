@@ -5,6 +5,7 @@
 #pragma once
 
 #include <concepts>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -152,7 +153,31 @@ constexpr bool check_clusterer() {
   return true;
 }
 
-// Planner and GoalSelector are added here by the planning and agent layers' issues; they are
-// templated on the task / experience type so that core names no type of a higher layer.
+// ---------------------------------------------------------------------------------------------
+// Planner: finds a plan for a compiled task within a budget (default planning::DeterminizedAStar).
+// Stated over the task and budget types so that core names no type of a higher layer.
+//
+//   std::optional<Plan> solve(const Task& task, const Budget& budget)
+//                                         nullopt when no plan was found within the budget (an
+//                                         unsolvable task must return promptly, not hang). Throws
+//                                         dpa::Error only for a malformed task.
+// ---------------------------------------------------------------------------------------------
+template <typename P, typename Task, typename Budget>
+concept Planner = requires(P& planner, const Task& task, const Budget& budget) {
+  { planner.solve(task, budget).has_value() } -> std::convertible_to<bool>;
+};
+
+// ---------------------------------------------------------------------------------------------
+// GoalSelector: picks the low-level state the agent should try to reach next (intrinsic motivation;
+// default agent::DistanceGoalBabbling). Stated over the agent's experience type.
+//
+//   std::optional<State> select(const Experience& experience, Rng& rng)
+//                                         nullopt = no target this cycle (action babbling, or no
+//                                         visited state yet). Deterministic for the rng state.
+// ---------------------------------------------------------------------------------------------
+template <typename G, typename Experience>
+concept GoalSelector = requires(G& selector, const Experience& experience, Rng& rng) {
+  { selector.select(experience, rng) } -> std::convertible_to<std::optional<State>>;
+};
 
 }  // namespace dpa
