@@ -6,9 +6,20 @@
 
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace dpa::ppddl {
+
+// A name as dpa reads and writes it: a letter, then letters, digits, '-' or '_'. Narrower than PDDL
+// allows, on purpose: every name the abstraction makes fits, and nothing that fits needs quoting.
+inline bool is_name(std::string_view name) {
+  auto letter = [](char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z'); };
+  if (name.empty() || !letter(name.front())) return false;
+  for (char c : name)
+    if (!letter(c) && !(c >= '0' && c <= '9') && c != '-' && c != '_') return false;
+  return true;
+}
 
 struct Literal {
   std::string predicate;

@@ -1,0 +1,569 @@
+// The PPDDL parser: reads the propositional subset that dpa's writer and the skills-to-symbols
+// reference emit, in any case and whitespace. Everything outside that subset (types, parameters,
+// quantifiers, conditional effects, fluents, ...) is refused with a dpa::Error naming the construct,
+// the line and the column, so that a model is never silently mis-read.
+#pragma once
+
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <system_error>
+#include <unordered_map>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "dpa/core/error.hpp"
+#include "dpa/ppddl/ast.hpp"
+
+namespace dpa::ppddl {
+
+// Limits that keep hostile input (fuzzers, corrupt files) from exhausting the stack or memory.
+inline constexpr int max_nesting_depth = 256;
+inline constexpr std::size_t max_outcomes_per_action = 4096;
+
+namespace detail {
+
+// One node of the S-expression tree: an atom (a word or number) or a parenthesised list.
+struct Node {
+  bool is_list = false;
+  std::string_view atom;
+  std::vector<Node> items;
+  std::size_t line = 0, column = 0;
+};
+
+inline char lower(char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; }
+
+inline bool iequals(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (lower(a[i]) != lower(b[i])) return false;
+  return true;
+}
+
+inline std::string lowered(std::string_view s) {
+  std::string out(s);
+  for (auto& c : out) c = lower(c);
+  return out;
+}
+
+class Reader {
+public:
+  Reader(std::string_view text, std::string source) : text_(text), source_(std::move(source)) {}
+
+  [[noreturn]] void error(std::size_t line, std::size_t column, const std::string& what) const {
+    fail("{}:{}:{}: {}", source_, line, column, what);
+  }
+  [[noreturn]] void error(const Node& at, const std::string& what) const { error(at.line, at.column, what); }
+
+  // The whole text as one top-level list; refuses unbalanced parentheses, stray text around it and
+  // nesting beyond max_nesting_depth. Iterative, so the depth limit is the only stack bound needed.
+  Node read_top(std::string_view expected) {
+    std::vector<Node> stack;
+    std::optional<Node> top;
+    while (true) {
+      skip_space_and_comments();
+      if (pos_ >= text_.size()) break;
+      char c = text_[pos_];
+      std::size_t line = line_, column = column_;
+      if (c == '(') {
+        if (top) error(line, column, fmt::format("unexpected text after the end of the {}", expected));
+        if (stack.size() >= static_cast<std::size_t>(max_nesting_depth))
+          error(line, column, fmt::format("nesting deeper than {} levels", max_nesting_depth));
+        Node node;
+        node.is_list = true;
+        node.line = line;
+        node.column = column;
+        stack.push_back(std::move(node));
+        advance();
+      } else if (c == ')') {
+        if (stack.empty()) error(line, column, "unbalanced ')': no '(' is open here");
+        advance();
+        Node done = std::move(stack.back());
+        stack.pop_back();
+        if (stack.empty())
+          top = std::move(done);
+        else
+          stack.back().items.push_back(std::move(done));
+      } else {
+        std::size_t start = pos_;
+        while (pos_ < text_.size() && !is_delimiter(text_[pos_])) advance();
+        Node node;
+        node.atom = text_.substr(start, pos_ - start);
+        node.line = line;
+        node.column = column;
+        if (stack.empty()) {
+          if (top) error(line, column, fmt::format("unexpected text '{}' after the end of the {}", node.atom, expected));
+          error(line, column, fmt::format("expected '(' to open the {}, found '{}'", expected, node.atom));
+        }
+        stack.back().items.push_back(std::move(node));
+      }
+    }
+    if (!stack.empty())
+      error(line_, column_,
+            fmt::format("unexpected end of input (truncated file?): the '(' opened at line {}, column {} is not closed",
+                        stack.back().line, stack.back().column));
+    if (!top) error(line_, column_, fmt::format("the input is empty; expected a {}", expected));
+    return std::move(*top);
+  }
+
+private:
+  static bool is_delimiter(char c) {
+    return c == '(' || c == ')' || c == ';' || c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' || c == '\v';
+  }
+  void advance() {
+    if (text_[pos_] == '\n') {
+      ++line_;
+      column_ = 1;
+    } else {
+      ++column_;
+    }
+    ++pos_;
+  }
+  void skip_space_and_comments() {
+    while (pos_ < text_.size()) {
+      char c = text_[pos_];
+      if (c == ';') {
+        while (pos_ < text_.size() && text_[pos_] != '\n') advance();
+      } else if (c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' || c == '\v') {
+        advance();
+      } else {
+        return;
+      }
+    }
+  }
+
+  std::string_view text_;
+  std::string source_;
+  std::size_t pos_ = 0, line_ = 1, column_ = 1;
+};
+
+// What a head word means, for messages that name a construct outside the subset.
+inline std::optional<std::string> unsupported_construct(std::string_view head) {
+  static const std::map<std::string, std::string, std::less<>> known = {
+      {"or", "disjunctive conditions ('or')"},
+      {"imply", "implications ('imply')"},
+      {"exists", "existential quantifiers ('exists')"},
+      {"forall", "universal quantifiers ('forall')"},
+      {"when", "conditional effects ('when')"},
+      {"=", "equality or numeric comparison ('=')"},
+      {"<", "numeric comparisons ('<')"},
+      {">", "numeric comparisons ('>')"},
+      {"<=", "numeric comparisons ('<=')"},
+      {">=", "numeric comparisons ('>=')"},
+      {"assign", "numeric assignment ('assign')"},
+      {"scale-up", "numeric effects ('scale-up')"},
+      {"scale-down", "numeric effects ('scale-down')"},
+      {"oneof", "non-deterministic effects ('oneof')"},
+  };
+  auto it = known.find(lowered(head));
+  if (it == known.end()) return std::nullopt;
+  return it->second;
+}
+
+class Interpreter {
+public:
+  explicit Interpreter(const Reader& reader) : reader_(reader) {}
+
+  [[noreturn]] void error(const Node& at, const std::string& what) const { reader_.error(at, what); }
+
+  std::string_view head(const Node& list) const {
+    if (list.items.empty() || list.items.front().is_list) return {};
+    return list.items.front().atom;
+  }
+
+  std::string name(const Node& node, std::string_view what) const {
+    if (node.is_list) error(node, fmt::format("expected the {}, found a list", what));
+    if (!node.atom.empty() && node.atom.front() == '?')
+      error(node, fmt::format("{}: variables ('{}') are not supported; dpa reads propositional PPDDL", what, node.atom));
+    if (!is_name(node.atom)) error(node, fmt::format("'{}' is not a valid {}", node.atom, what));
+    return std::string(node.atom);
+  }
+
+  // (define (<kind> NAME) ...): returns the name and checks the head.
+  std::string define_header(const Node& top, std::string_view kind) const {
+    if (!iequals(head(top), "define")) error(top, fmt::format("expected '(define ({} ...)', found '({}'", kind, head(top)));
+    if (top.items.size() < 2 || !top.items[1].is_list) error(top, fmt::format("'define' needs '({} NAME)' next", kind));
+    const Node& header = top.items[1];
+    if (!iequals(head(header), kind))
+      error(header, fmt::format("expected '({} NAME)', found '({}'", kind, head(header)));
+    if (header.items.size() != 2) error(header, fmt::format("'({} NAME)' takes exactly one name", kind));
+    return name(header.items[1], fmt::format("{} name", kind));
+  }
+
+  // A 0-ary atom "(p)", resolved against the declared predicates when there are any.
+  std::string atom(const Node& node, std::string_view context) const {
+    if (!node.is_list) error(node, fmt::format("{}: expected '(predicate)', found '{}'", context, node.atom));
+    if (node.items.empty()) error(node, fmt::format("{}: empty '()' where a '(predicate)' belongs", context));
+    if (node.items.front().is_list) error(node, fmt::format("{}: expected a predicate name after '('", context));
+    if (auto what = unsupported_construct(head(node)))
+      error(node, fmt::format("{}: {} are not supported", context, *what));
+    if (node.items.size() > 1)
+      error(node.items[1], fmt::format("{}: predicate '{}' has arguments; only 0-ary predicates are supported", context,
+                                       node.items.front().atom));
+    std::string p = name(node.items.front(), "predicate name");
+    return resolve(p, node.items.front(), context);
+  }
+
+  std::string resolve(const std::string& p, const Node& at, std::string_view context) const {
+    if (!predicates_) return p;
+    auto it = predicates_->find(lowered(p));
+    if (it == predicates_->end()) error(at, fmt::format("{}: unknown predicate '{}' (not declared in :predicates)", context, p));
+    return it->second;  // the declared spelling, so that case differences never make two facts
+  }
+
+  Literal literal(const Node& node, std::string_view context) const {
+    if (node.is_list && iequals(head(node), "not")) {
+      if (node.items.size() != 2) error(node, fmt::format("{}: 'not' takes exactly one atom", context));
+      return {atom(node.items[1], context), false};
+    }
+    return {atom(node, context), true};
+  }
+
+  // A conjunction of literals: (and l ...), a single literal, or () / (and) for "true".
+  void conjunction(const Node& node, std::string_view context, std::vector<Literal>& out) const {
+    if (node.is_list && node.items.empty()) return;
+    if (node.is_list && iequals(head(node), "and")) {
+      for (std::size_t i = 1; i < node.items.size(); ++i) conjunction(node.items[i], context, out);
+      return;
+    }
+    out.push_back(literal(node, context));
+  }
+
+  // A probability: a decimal ("0.25", "1", ".5") or a fraction ("1/3").
+  double probability(const Node& node) const {
+    if (node.is_list) error(node, "expected a probability before each outcome of 'probabilistic', found a list");
+    auto text = node.atom;
+    double value = 0;
+    if (auto slash = text.find('/'); slash != std::string_view::npos) {
+      auto numerator = integer(text.substr(0, slash));
+      auto denominator = integer(text.substr(slash + 1));
+      if (!numerator || !denominator) error(node, fmt::format("'{}' is not a probability", text));
+      if (*denominator == 0) error(node, fmt::format("probability '{}' divides by zero", text));
+      value = static_cast<double>(*numerator) / static_cast<double>(*denominator);
+    } else {
+      auto parsed = number(text);
+      if (!parsed) error(node, fmt::format("'{}' is not a probability", text));
+      value = *parsed;
+    }
+    if (!(value >= 0 && value <= 1)) error(node, fmt::format("probability {} is outside [0, 1]", text));
+    return value;
+  }
+
+  static std::optional<std::int64_t> integer(std::string_view text) {
+    std::int64_t value = 0;
+    auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+    if (ec != std::errc{} || ptr != text.data() + text.size() || text.empty()) return std::nullopt;
+    return value;
+  }
+
+  static std::optional<double> number(std::string_view text) {
+    if (text.empty()) return std::nullopt;
+    std::string copy(text);  // from_chars for double wants no leading '+', and ".5" must work
+    if (copy.front() == '+') copy.erase(0, 1);
+    if (!copy.empty() && copy.front() == '.') copy.insert(0, "0");
+    if (copy.size() > 1 && copy[0] == '-' && copy[1] == '.') copy.insert(1, "0");
+    double value = 0;
+    auto [ptr, ec] = std::from_chars(copy.data(), copy.data() + copy.size(), value, std::chars_format::fixed);
+    if (ec != std::errc{} || ptr != copy.data() + copy.size() || !std::isfinite(value)) return std::nullopt;
+    return value;
+  }
+
+  // An effect as a complete distribution over outcomes (probabilities summing to 1, with explicit
+  // "nothing happens" parts), so that 'and' can combine independent choices by their product.
+  using Distribution = std::vector<Outcome>;
+
+  Distribution effect(const Node& node, std::string_view context) const {
+    if (!node.is_list) error(node, fmt::format("{}: expected an effect, found '{}'", context, node.atom));
+    if (node.items.empty()) return {Outcome{}};
+    auto h = head(node);
+    if (iequals(h, "and")) {
+      Distribution result{Outcome{}};
+      for (std::size_t i = 1; i < node.items.size(); ++i) result = product(result, effect(node.items[i], context), node.items[i]);
+      return result;
+    }
+    if (iequals(h, "probabilistic")) {
+      Distribution result;
+      double total = branches(node, context, result);
+      if (total < 1) result.push_back(Outcome{1 - total, {}, {}, std::nullopt});
+      return result;
+    }
+    if (iequals(h, "increase") || iequals(h, "decrease")) {
+      Outcome o;
+      o.reward = reward(node, iequals(h, "increase"));
+      return {o};
+    }
+    Literal l = literal(node, context);
+    Outcome o;
+    (l.positive ? o.add : o.del).push_back(l.predicate);
+    return {o};
+  }
+
+  // The branches of (probabilistic p1 e1 p2 e2 ...), each expanded and scaled; returns sum of p_i.
+  double branches(const Node& node, std::string_view context, Distribution& out) const {
+    if (node.items.size() < 3 || node.items.size() % 2 == 0)
+      error(node, fmt::format("{}: 'probabilistic' needs pairs of a probability and an effect", context));
+    double total = 0;
+    for (std::size_t i = 1; i + 1 < node.items.size(); i += 2) {
+      double p = probability(node.items[i]);
+      total += p;
+      // 1e-9 absorbs the binary rounding of decimals such as 0.1 + 0.2 + 0.7; real excess is refused.
+      if (total > 1 + 1e-9)
+        error(node.items[i], fmt::format("{}: the probabilities of 'probabilistic' sum to {} > 1", context, total));
+      for (auto& o : effect(node.items[i + 1], context)) {
+        o.probability *= p;
+        out.push_back(std::move(o));
+        check_size(out.size(), node);
+      }
+    }
+    return total;
+  }
+
+  double reward(const Node& node, bool increase) const {
+    const auto& h = node.items.front().atom;
+    if (node.items.size() != 3) error(node, fmt::format("'({} (reward) x)' takes a fluent and a number", h));
+    const Node& fluent = node.items[1];
+    if (!fluent.is_list || fluent.items.size() != 1 || fluent.items[0].is_list || !iequals(fluent.items[0].atom, "reward"))
+      error(fluent, fmt::format("'{}': only the '(reward)' fluent is supported", h));
+    const Node& amount = node.items[2];
+    std::optional<double> value = amount.is_list ? std::nullopt : number(amount.atom);
+    if (!value) error(amount, fmt::format("'{}': the amount must be a number (numeric expressions are not supported)", h));
+    return increase ? *value : -*value;
+  }
+
+  void check_size(std::size_t n, const Node& at) const {
+    if (n > max_outcomes_per_action)
+      error(at, fmt::format("the effect expands to more than {} outcomes", max_outcomes_per_action));
+  }
+
+  Distribution product(const Distribution& a, const Distribution& b, const Node& at) const {
+    check_size(a.size() * b.size(), at);
+    Distribution out;
+    out.reserve(a.size() * b.size());
+    for (const auto& x : a) {
+      for (const auto& y : b) {
+        Outcome o = x;
+        o.probability = x.probability * y.probability;
+        o.add.insert(o.add.end(), y.add.begin(), y.add.end());
+        o.del.insert(o.del.end(), y.del.begin(), y.del.end());
+        if (y.reward) o.reward = o.reward.value_or(0) + *y.reward;
+        out.push_back(std::move(o));
+      }
+    }
+    return out;
+  }
+
+  // The outcomes of an action's :effect. A top-level 'probabilistic' keeps its branches as written and
+  // leaves its remainder implicit (PPDDL's "nothing happens"); any other effect is its distribution.
+  std::vector<Outcome> action_effect(const Node& node, std::string_view context) const {
+    if (node.is_list && iequals(head(node), "probabilistic")) {
+      Distribution out;
+      branches(node, context, out);
+      return out;
+    }
+    return effect(node, context);
+  }
+
+  void set_predicates(const std::unordered_map<std::string, std::string>* predicates) { predicates_ = predicates; }
+
+private:
+  const Reader& reader_;
+  const std::unordered_map<std::string, std::string>* predicates_ = nullptr;
+};
+
+inline bool is_keyword(const Node& node, std::string_view keyword) { return !node.is_list && iequals(node.atom, keyword); }
+
+inline const std::set<std::string, std::less<>>& supported_requirements() {
+  static const std::set<std::string, std::less<>> r = {":strips", ":negative-preconditions", ":probabilistic-effects",
+                                                        ":rewards", ":mdp"};
+  return r;
+}
+
+inline std::string read_file(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail("{}: cannot open the file for reading", path.string());
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  if (in.bad()) fail("{}: reading failed", path.string());
+  return std::move(buffer).str();
+}
+
+}  // namespace detail
+
+// Parses a domain. `source` names the input in messages ("domain.ppddl:12:5: ...").
+// Checks: the subset above, requirements dpa understands, predicates declared once and before use,
+// action names unique, outcome probabilities in [0, 1] summing to at most 1.
+inline Domain parse_domain(std::string_view text, const std::string& source) {
+  detail::Reader reader(text, source);
+  detail::Node top = reader.read_top("domain");
+  detail::Interpreter in(reader);
+  Domain domain;
+  domain.name = in.define_header(top, "domain");
+  domain.requirements.clear();
+
+  std::unordered_map<std::string, std::string> declared;  // lower-case name -> declared spelling
+  std::set<std::string> action_names;
+  bool seen_predicates = false, seen_requirements = false;
+  for (std::size_t i = 2; i < top.items.size(); ++i) {
+    const detail::Node& section = top.items[i];
+    if (!section.is_list) in.error(section, fmt::format("expected a '(:section ...)' in the domain, found '{}'", section.atom));
+    std::string keyword = detail::lowered(in.head(section));
+    if (keyword == ":requirements") {
+      if (seen_requirements) in.error(section, "':requirements' appears twice");
+      seen_requirements = true;
+      for (std::size_t k = 1; k < section.items.size(); ++k) {
+        const auto& r = section.items[k];
+        if (r.is_list) in.error(r, "':requirements' lists keywords, not lists");
+        std::string req = detail::lowered(r.atom);
+        if (!detail::supported_requirements().count(req))
+          in.error(r, fmt::format("requirement '{}' is not supported (dpa reads propositional PPDDL: :strips, "
+                                  ":negative-preconditions, :probabilistic-effects, :rewards)",
+                                  r.atom));
+        domain.requirements.emplace_back(r.atom);
+      }
+    } else if (keyword == ":predicates") {
+      if (seen_predicates) in.error(section, "':predicates' appears twice");
+      if (!domain.actions.empty()) in.error(section, "':predicates' must come before the actions");
+      seen_predicates = true;
+      for (std::size_t k = 1; k < section.items.size(); ++k) {
+        const auto& p = section.items[k];
+        if (!p.is_list || p.items.empty() || p.items.front().is_list)
+          in.error(p, "':predicates' holds one '(name)' per predicate");
+        if (p.items.size() > 1)
+          in.error(p.items[1], fmt::format("predicate '{}' has parameters; only 0-ary predicates are supported",
+                                           p.items.front().atom));
+        std::string name = in.name(p.items.front(), "predicate name");
+        if (!declared.emplace(detail::lowered(name), name).second)
+          in.error(p, fmt::format("predicate '{}' is declared twice", name));
+        domain.predicates.push_back(std::move(name));
+      }
+      in.set_predicates(&declared);
+    } else if (keyword == ":action") {
+      if (!seen_predicates) in.error(section, "':action' before ':predicates'; declare the predicates first");
+      if (section.items.size() < 2) in.error(section, "':action' needs a name");
+      Action action;
+      action.name = in.name(section.items[1], "action name");
+      if (!action_names.insert(detail::lowered(action.name)).second)
+        in.error(section.items[1], fmt::format("action '{}' is defined twice", action.name));
+      const std::string context = fmt::format("action '{}'", action.name);
+      bool have_parameters = false, have_precondition = false, have_effect = false;
+      for (std::size_t k = 2; k < section.items.size(); k += 2) {
+        const auto& key = section.items[k];
+        if (key.is_list || key.atom.empty() || key.atom.front() != ':')
+          in.error(key, fmt::format("{}: expected ':parameters', ':precondition' or ':effect'", context));
+        if (k + 1 >= section.items.size()) in.error(key, fmt::format("{}: '{}' has no value", context, key.atom));
+        const auto& value = section.items[k + 1];
+        std::string field = detail::lowered(key.atom);
+        auto once = [&](bool& seen) {
+          if (seen) in.error(key, fmt::format("{}: '{}' appears twice", context, key.atom));
+          seen = true;
+        };
+        if (field == ":parameters") {
+          once(have_parameters);
+          if (!value.is_list) in.error(value, fmt::format("{}: ':parameters' must be a list", context));
+          if (!value.items.empty())
+            in.error(value, fmt::format("{}: action parameters are not supported; dpa reads propositional PPDDL "
+                                        "(':parameters ()')",
+                                        context));
+        } else if (field == ":precondition") {
+          once(have_precondition);
+          in.conjunction(value, context + ", :precondition", action.precondition);
+        } else if (field == ":effect") {
+          once(have_effect);
+          action.outcomes = in.action_effect(value, context + ", :effect");
+        } else {
+          in.error(key, fmt::format("{}: '{}' is not supported (only :parameters, :precondition, :effect)", context, key.atom));
+        }
+      }
+      if (!have_effect) action.outcomes = {Outcome{}};
+      domain.actions.push_back(std::move(action));
+    } else if (keyword.empty()) {
+      in.error(section, "expected a '(:section ...)' in the domain");
+    } else {
+      in.error(section, fmt::format("'{}' is not supported (dpa reads propositional PPDDL: :requirements, "
+                                    ":predicates and :action only)",
+                                    in.head(section)));
+    }
+  }
+  return domain;
+}
+
+// Parses a problem. Without a domain, predicate names are taken as written; with one, each must be
+// declared there (and is spelt as declared) and the problem must name that domain.
+inline Problem parse_problem(std::string_view text, const std::string& source, const Domain* domain = nullptr) {
+  detail::Reader reader(text, source);
+  detail::Node top = reader.read_top("problem");
+  detail::Interpreter in(reader);
+  std::unordered_map<std::string, std::string> declared;
+  if (domain) {
+    for (const auto& p : domain->predicates) declared.emplace(detail::lowered(p), p);
+    in.set_predicates(&declared);
+  }
+  Problem problem;
+  problem.name = in.define_header(top, "problem");
+  bool seen_domain = false, seen_init = false, seen_goal = false;
+  std::set<std::string> init;
+  for (std::size_t i = 2; i < top.items.size(); ++i) {
+    const detail::Node& section = top.items[i];
+    if (!section.is_list) in.error(section, fmt::format("expected a '(:section ...)' in the problem, found '{}'", section.atom));
+    std::string keyword = detail::lowered(in.head(section));
+    auto once = [&](bool& seen) {
+      if (seen) in.error(section, fmt::format("'{}' appears twice", in.head(section)));
+      seen = true;
+    };
+    if (keyword == ":domain") {
+      once(seen_domain);
+      if (section.items.size() != 2) in.error(section, "'(:domain NAME)' takes exactly one name");
+      problem.domain = in.name(section.items[1], "domain name");
+      if (domain && !detail::iequals(problem.domain, domain->name))
+        in.error(section.items[1], fmt::format("the problem is for domain '{}', not '{}'", problem.domain, domain->name));
+    } else if (keyword == ":objects") {
+      if (section.items.size() > 1) in.error(section, "objects are not supported; dpa reads propositional PPDDL");
+    } else if (keyword == ":init") {
+      once(seen_init);
+      for (std::size_t k = 1; k < section.items.size(); ++k) {
+        const auto& fact = section.items[k];
+        if (fact.is_list && detail::iequals(in.head(fact), "not"))
+          in.error(fact, "':init': negative facts are not needed (every fact not listed is false)");
+        if (fact.is_list && !fact.items.empty() && detail::iequals(in.head(fact), "="))
+          in.error(fact, "':init': numeric fluents ('=') are not supported");
+        std::string p = in.atom(fact, "':init'");
+        if (!init.insert(detail::lowered(p)).second) in.error(fact, fmt::format("':init': fact '{}' is listed twice", p));
+        problem.init.push_back(std::move(p));
+      }
+    } else if (keyword == ":goal") {
+      once(seen_goal);
+      if (section.items.size() != 2) in.error(section, "'(:goal ...)' takes exactly one condition");
+      in.conjunction(section.items[1], "':goal'", problem.goal);
+    } else if (keyword == ":metric") {
+      // The reference's problems carry none; mdpsim-style ones say "maximize (reward)", which is what
+      // the rewards already mean. Anything else would change the task and is refused.
+      bool reward_metric = section.items.size() == 3 && detail::is_keyword(section.items[1], "maximize") &&
+                           section.items[2].is_list && section.items[2].items.size() == 1 &&
+                           detail::is_keyword(section.items[2].items[0], "reward");
+      if (!reward_metric) in.error(section, "only '(:metric maximize (reward))' is supported");
+    } else if (keyword.empty()) {
+      in.error(section, "expected a '(:section ...)' in the problem");
+    } else {
+      in.error(section, fmt::format("'{}' is not supported (dpa reads :domain, :init, :goal)", in.head(section)));
+    }
+  }
+  if (!seen_domain) in.error(top, "the problem has no '(:domain NAME)'");
+  if (!seen_goal) in.error(top, "the problem has no '(:goal ...)'");
+  return problem;
+}
+
+inline Domain read_domain(const std::filesystem::path& path) { return parse_domain(detail::read_file(path), path.string()); }
+inline Problem read_problem(const std::filesystem::path& path, const Domain* domain = nullptr) {
+  return parse_problem(detail::read_file(path), path.string(), domain);
+}
+
+}  // namespace dpa::ppddl
