@@ -1,0 +1,46 @@
+// Random draws for the learners, written out here rather than taken from <random>'s distributions:
+// the standard leaves uniform_int_distribution and normal_distribution implementation-defined, and
+// dpa promises that one seed gives the same model on every standard library.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+#include <vector>
+
+#include "dpa/core/types.hpp"
+
+namespace dpa::learn::detail {
+
+// A double uniform in [0, 1) from the top 53 bits of one draw.
+inline double uniform01(Rng& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
+
+// An integer uniform in [0, n), without modulo bias (rejection of the short last block).
+inline std::uint64_t uniform_index(Rng& rng, std::uint64_t n) {
+  if (n <= 1) return 0;
+  const std::uint64_t limit = UINT64_MAX - UINT64_MAX % n;
+  std::uint64_t r;
+  do r = rng();
+  while (r >= limit);
+  return r % n;
+}
+
+// A standard normal draw (Box-Muller; one draw per call keeps the stream position easy to reason about).
+inline double standard_normal(Rng& rng) {
+  double u1;
+  do u1 = uniform01(rng);
+  while (u1 <= 0.0);
+  const double u2 = uniform01(rng);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
+}
+
+// Fisher-Yates shuffle with uniform_index.
+template <typename T>
+void shuffle(std::vector<T>& v, Rng& rng) {
+  for (std::size_t i = v.size(); i > 1; --i) {
+    auto j = static_cast<std::size_t>(uniform_index(rng, i));
+    std::swap(v[i - 1], v[j]);
+  }
+}
+
+}  // namespace dpa::learn::detail
