@@ -13,6 +13,7 @@ option(DPA_BUILD_FUZZERS "Build libFuzzer targets (clang only)" OFF)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(fmt 9 REQUIRED)
+find_package(Threads REQUIRED)
 if(DPA_USE_OPENMP)
   find_package(OpenMP COMPONENTS CXX)
 endif()
@@ -23,7 +24,7 @@ target_compile_features(dpa INTERFACE cxx_std_20)
 target_include_directories(dpa INTERFACE
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(dpa INTERFACE Eigen3::Eigen fmt::fmt-header-only)
+target_link_libraries(dpa INTERFACE Eigen3::Eigen fmt::fmt-header-only Threads::Threads)
 if(DPA_USE_OPENMP AND OpenMP_CXX_FOUND)
   target_link_libraries(dpa INTERFACE OpenMP::OpenMP_CXX)
   set(DPA_WITH_OPENMP ON)

@@ -175,6 +175,24 @@ inline double parse_double(const Cursor& cursor, std::size_t column, std::string
   return value;
 }
 
+inline std::size_t field_length(std::string_view rest) {
+  std::size_t n = 0;
+  while (n < rest.size() && rest[n] != ',') ++n;
+  return n;
+}
+
+// Parses the number at the start of `rest` up to the next comma in one scan: std::from_chars stops
+// at the comma by itself. Anything unusual is handed to parse_double for the message.
+inline std::size_t parse_double_field(const Cursor& cursor, std::size_t column, std::string_view name,
+                                      std::string_view rest, double& out) {
+  auto [ptr, ec] = std::from_chars(rest.data(), rest.data() + rest.size(), out);
+  const auto length = static_cast<std::size_t>(ptr - rest.data());
+  if (ec == std::errc{} && length > 0 && (length == rest.size() || *ptr == ',') && std::isfinite(out)) return length;
+  const std::size_t field = field_length(rest);
+  out = parse_double(cursor, column, name, rest.substr(0, field));
+  return field;
+}
+
 inline std::int64_t parse_integer(const Cursor& cursor, std::size_t column, std::string_view name, std::string_view text) {
   std::int64_t value = 0;
   auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
@@ -197,22 +215,23 @@ inline bool parse_flag(const Cursor& cursor, std::size_t column, std::string_vie
   cursor.error(column, name, fmt::format("'{}' is not a flag; expected 0 or 1", text));
 }
 
-// Walks the fields of one data line, reporting ragged rows.
+// Walks the fields of one data line, reporting ragged rows. The callback gets the rest of the line
+// from the field's first character and returns the field's length, so that a number is scanned once.
 template <typename OnField>
 void for_each_field(const Cursor& cursor, std::string_view line, std::size_t expected, OnField&& on_field) {
   std::size_t start = 0;
   for (std::size_t c = 0; c < expected; ++c) {
-    std::size_t end = line.find(',', start);
-    bool last = c + 1 == expected;
-    if (end == std::string_view::npos) {
-      if (!last) cursor.error(c + 1, "", fmt::format("ragged row: {} fields, the header has {}", c + 1, expected));
-      end = line.size();
-    } else if (last) {
-      std::size_t fields = c + 2;
+    const bool last = c + 1 == expected;
+    if (start > line.size()) cursor.error(c + 1, "", fmt::format("ragged row: {} fields, the header has {}", c, expected));
+    std::size_t end = start + on_field(c, line.substr(start));
+    if (end < line.size() && line[end] != ',') end = start + field_length(line.substr(start));  // callback stopped early
+    if (last && end < line.size()) {
+      std::size_t fields = expected + 1;
       for (std::size_t p = end + 1; p < line.size(); ++p) fields += line[p] == ',';
       cursor.error(expected, "", fmt::format("ragged row: {} fields, the header has {}", fields, expected));
     }
-    on_field(c, line.substr(start, end - start));
+    if (!last && end >= line.size())
+      cursor.error(c + 1, "", fmt::format("ragged row: {} fields, the header has {}", c + 1, expected));
     start = end + 1;
   }
 }
@@ -313,12 +332,15 @@ inline TransitionData parse_transitions(std::string_view text, const std::string
     std::int64_t episode = 0;
     bool done = false, goal = false;
     next_options.clear();
-    detail::for_each_field(cursor, *line, header.columns.size(), [&](std::size_t c, std::string_view value) {
+    detail::for_each_field(cursor, *line, header.columns.size(), [&](std::size_t c, std::string_view rest) -> std::size_t {
       const auto& column = header.columns[c];
+      if (column.field == Field::state) return detail::parse_double_field(cursor, c + 1, column.name, rest, s(column.index));
+      if (column.field == Field::next_state)
+        return detail::parse_double_field(cursor, c + 1, column.name, rest, s_next(column.index));
+      const auto length = detail::field_length(rest);
+      const auto value = rest.substr(0, length);
       switch (column.field) {
         case Field::option: option = detail::parse_option(cursor, c + 1, column.name, value); break;
-        case Field::state: s(column.index) = detail::parse_double(cursor, c + 1, column.name, value); break;
-        case Field::next_state: s_next(column.index) = detail::parse_double(cursor, c + 1, column.name, value); break;
         case Field::episode: episode = detail::parse_integer(cursor, c + 1, column.name, value); break;
         case Field::reward: reward = detail::parse_double(cursor, c + 1, column.name, value); break;
         case Field::done: done = detail::parse_flag(cursor, c + 1, column.name, value); break;
@@ -333,8 +355,11 @@ inline TransitionData parse_transitions(std::string_view text, const std::string
           }
           break;
         }
-        case Field::feasible: break;  // not a transitions column
+        case Field::feasible:
+        case Field::state:
+        case Field::next_state: break;  // not a transitions column / parsed above
       }
+      return length;
     });
     data.append(option, s, s_next, reward, episode, done, goal, next_options);
   }
@@ -356,14 +381,17 @@ inline InitiationData parse_initiation(std::string_view text, const std::string&
     }
     OptionId option = 0;
     bool feasible = false;
-    detail::for_each_field(cursor, *line, header.columns.size(), [&](std::size_t c, std::string_view value) {
+    detail::for_each_field(cursor, *line, header.columns.size(), [&](std::size_t c, std::string_view rest) -> std::size_t {
       const auto& column = header.columns[c];
+      if (column.field == Field::state) return detail::parse_double_field(cursor, c + 1, column.name, rest, s(column.index));
+      const auto length = detail::field_length(rest);
+      const auto value = rest.substr(0, length);
       switch (column.field) {
         case Field::option: option = detail::parse_option(cursor, c + 1, column.name, value); break;
         case Field::feasible: feasible = detail::parse_flag(cursor, c + 1, column.name, value); break;
-        case Field::state: s(column.index) = detail::parse_double(cursor, c + 1, column.name, value); break;
         default: break;  // the header admits no other column here
       }
+      return length;
     });
     data.append(s, option, feasible);
   }
