@@ -1,0 +1,138 @@
+// Small pieces every abstraction stage shares: per-task random streams, the OpenMP loop over
+// independent tasks (compiled out without OpenMP), and column/row gathering of state variables.
+// Kept here so that each stage header stays usable on its own.
+#pragma once
+
+#include <algorithm>
+#include <chrono>
+#include <concepts>
+#include <cstdint>
+#include <exception>
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "dpa/core/error.hpp"
+#include "dpa/core/types.hpp"
+
+namespace dpa::abstraction {
+
+// splitmix64 finaliser: a bijective mix, so distinct (seed, stage, index) triples give unrelated
+// mt19937_64 seeds; the streams are what keeps results independent of the thread count.
+inline std::uint64_t mix64(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ULL;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
+  return x ^ (x >> 31);
+}
+
+// Stage tags for task_rng, so that stage k's task i never shares a stream with stage j's task i.
+enum class Stage : std::uint64_t { partition = 1, precondition, effect, symbol, grounding, goal, goal_search };
+
+inline Rng task_rng(std::uint64_t seed, Stage stage, std::uint64_t index) {
+  return Rng(mix64(mix64(seed ^ mix64(static_cast<std::uint64_t>(stage))) + index));
+}
+
+// An index uniform in [0, n) without modulo bias, written out because <random>'s distributions are
+// implementation-defined and the same seed must give the same model on every standard library.
+inline std::uint64_t uniform_below(Rng& rng, std::uint64_t n) {
+  if (n <= 1) return 0;
+  const std::uint64_t limit = UINT64_MAX - UINT64_MAX % n;
+  std::uint64_t r;
+  do r = rng();
+  while (r >= limit);
+  return r % n;
+}
+
+// k distinct positions of [0, n), ascending (partial Fisher-Yates, then sorted so that the picked
+// rows keep their data order).
+inline std::vector<Index> sample_without_replacement(Index n, Index k, Rng& rng) {
+  std::vector<Index> all(static_cast<std::size_t>(n));
+  for (Index i = 0; i < n; ++i) all[static_cast<std::size_t>(i)] = i;
+  k = std::min(k, n);
+  for (Index i = 0; i < k; ++i) {
+    auto j = i + static_cast<Index>(uniform_below(rng, static_cast<std::uint64_t>(n - i)));
+    std::swap(all[static_cast<std::size_t>(i)], all[static_cast<std::size_t>(j)]);
+  }
+  all.resize(static_cast<std::size_t>(k));
+  std::sort(all.begin(), all.end());
+  return all;
+}
+
+// Runs body(i) for i in [0, n), in parallel when OpenMP is on. Tasks must be independent and write
+// only their own slot. An exception in any task is rethrown after the loop (the lowest task index
+// wins, so the message does not depend on scheduling either).
+template <typename Body>
+void parallel_for(Index n, int threads, Body&& body) {
+  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(std::max<Index>(n, 0)));
+#ifdef _OPENMP
+  const int team = threads > 0 ? threads : omp_get_max_threads();
+#pragma omp parallel for schedule(dynamic, 1) num_threads(team)
+#else
+  (void)threads;
+#endif
+  for (Index i = 0; i < n; ++i) {
+    try {
+      body(i);
+    } catch (...) {
+      errors[static_cast<std::size_t>(i)] = std::current_exception();
+    }
+  }
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+
+// The given rows (columns of `points`) restricted to the given variables, as a new matrix.
+template <typename Derived>
+Points gather(const Eigen::MatrixBase<Derived>& points, std::span<const Index> columns, std::span<const int> variables) {
+  Points out(static_cast<Index>(variables.size()), static_cast<Index>(columns.size()));
+  for (std::size_t c = 0; c < columns.size(); ++c)
+    for (std::size_t v = 0; v < variables.size(); ++v)
+      out(static_cast<Index>(v), static_cast<Index>(c)) = points(variables[v], columns[c]);
+  return out;
+}
+
+template <typename Derived>
+Points gather(const Eigen::MatrixBase<Derived>& points, std::span<const Index> columns) {
+  Points out(points.rows(), static_cast<Index>(columns.size()));
+  for (std::size_t c = 0; c < columns.size(); ++c) out.col(static_cast<Index>(c)) = points.col(columns[c]);
+  return out;
+}
+
+// Positions of `subset` inside the sorted variable list `within` (both ascending); fails when a
+// variable is missing, which would mean a mask that is not a union of the given variables.
+inline std::vector<int> positions_in(std::span<const int> subset, std::span<const int> within, const char* what) {
+  std::vector<int> out;
+  out.reserve(subset.size());
+  for (int v : subset) {
+    auto it = std::lower_bound(within.begin(), within.end(), v);
+    if (it == within.end() || *it != v) fail("{}: variable {} is not among the estimator's variables", what, v);
+    out.push_back(static_cast<int>(it - within.begin()));
+  }
+  return out;
+}
+
+// A classifier that reports the state variables it reads (learn::PreconditionSvm does); the
+// abstraction then uses them as the precondition mask, otherwise every variable.
+template <typename C>
+concept HasFeatures = requires(const C& c) {
+  { c.features() } -> std::convertible_to<std::vector<int>>;
+};
+
+// Wall-clock seconds since construction, for the per-stage timings.
+class Stopwatch {
+public:
+  double seconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+
+private:
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+}  // namespace dpa::abstraction

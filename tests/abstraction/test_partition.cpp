@@ -1,0 +1,147 @@
+#include <dpa/abstraction/partition.hpp>
+
+#include <catch2/catch.hpp>
+
+#include "corridor.hpp"
+
+using dpa::Index;
+using dpa::State;
+using dpa::abstraction::partition_option;
+using dpa::abstraction::PartitionStats;
+
+namespace {
+
+// n transitions of `option` from `from` to `to`, with a tiny deterministic jitter on the start x so
+// that the rows are not all identical.
+void add_rows(dpa::TransitionData& td, dpa::OptionId option, State from, State to, int n, double reward = -1) {
+  for (int i = 0; i < n; ++i) {
+    State s = from;
+    s(0) += 0.001 * (i % 3);
+    State t = to;
+    t(0) += 0.001 * (i % 3);
+    td.append(option, s, t, reward);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("partition: the corridor splits into one partition per start region and effect", "[abstraction][partition]") {
+  dpa::TransitionData td;
+  dpa::InitiationData id;
+  dpa::test::Corridor::generate(td, id, 200, 20, 7);
+  const dpa::test::BruteDbscan dbscan;
+  PartitionStats stats;
+  auto right = partition_option(td, 0, dbscan, {}, &stats);
+  REQUIRE(right.size() == 2);
+  for (const auto& p : right) {
+    REQUIRE(p.outcomes.size() == 1);
+    CHECK(p.outcomes[0].mask == dpa::Mask{0});
+    CHECK(p.probability(0) == 1.0);
+  }
+  // The first right move leaves cell 0 (next x = 0.5); the other leaves cell 1 through the door.
+  for (auto r : right[0].rows()) CHECK(td.state(r)(0) == Approx(0.1));
+  for (auto r : right[1].rows()) {
+    CHECK(td.state(r)(0) == Approx(0.5));
+    CHECK(td.state(r)(1) == 1.0);
+  }
+  auto toggle = partition_option(td, 1, dbscan, {}, &stats);
+  REQUIRE(toggle.size() == 2);
+  for (auto r : toggle[0].rows()) CHECK(td.state(r)(1) == 0.0);  // opens the door
+  for (auto r : toggle[1].rows()) CHECK(td.state(r)(1) == 1.0);  // closes it
+  CHECK(right[0].size() + right[1].size() == static_cast<Index>(td.rows_of(0).size()));
+  CHECK(stats.noise_rows == 0);
+  CHECK(stats.empty_mask_rows == 0);
+}
+
+TEST_CASE("partition: two effects from one start region are one probabilistic partition", "[abstraction][partition]") {
+  dpa::TransitionData td(2);
+  // 40 rows go to x = 0.5, 10 rows (interleaved) slip to x = 0.3, all from x = 0.1.
+  for (int k = 0; k < 10; ++k) {
+    add_rows(td, 0, State{{0.1, 0.0}}, State{{0.5, 0.0}}, 4);
+    add_rows(td, 0, State{{0.1, 0.0}}, State{{0.3, 0.0}}, 1, -3);
+  }
+  // A separate start region with its own effect.
+  add_rows(td, 0, State{{0.8, 0.0}}, State{{0.6, 0.0}}, 20);
+  const dpa::test::BruteDbscan dbscan;
+  auto parts = partition_option(td, 0, dbscan);
+  REQUIRE(parts.size() == 2);
+  REQUIRE(parts[0].outcomes.size() == 2);
+  CHECK(parts[0].probability(0) == Approx(0.8));
+  CHECK(parts[0].probability(1) == Approx(0.2));
+  REQUIRE(parts[1].outcomes.size() == 1);
+  CHECK(parts[1].size() == 20);
+}
+
+TEST_CASE("partition: partial start overlap splits a cluster and outcomes of different masks merge", "[abstraction][partition]") {
+  dpa::TransitionData td(2);
+  // Effect cluster A (mask {0}) starts in regions R1 and R2; effect cluster B (mask {0,1}) starts in R2
+  // only. R2 becomes one partition with outcomes A|R2 and B; R1 keeps A|R1 alone.
+  add_rows(td, 0, State{{0.1, 0.0}}, State{{0.9, 0.0}}, 20);  // A from R1
+  add_rows(td, 0, State{{0.5, 0.0}}, State{{0.9, 0.0}}, 20);  // A from R2
+  add_rows(td, 0, State{{0.5, 0.0}}, State{{0.7, 1.0}}, 10);  // B from R2
+  const dpa::test::BruteDbscan dbscan;
+  auto parts = partition_option(td, 0, dbscan);
+  REQUIRE(parts.size() == 2);
+  // Piece order: A|R1 stays the first piece, so R1's partition comes first.
+  CHECK(parts[0].size() == 20);
+  REQUIRE(parts[1].outcomes.size() == 2);
+  CHECK(parts[1].outcomes[0].mask == dpa::Mask{0});
+  CHECK(parts[1].outcomes[1].mask == dpa::Mask{0, 1});
+  CHECK(parts[1].probability(0) == Approx(20.0 / 30.0));
+}
+
+TEST_CASE("partition: noise rows near a cluster join it; far ones are counted", "[abstraction][partition]") {
+  dpa::TransitionData td(1);
+  for (int i = 0; i < 20; ++i) td.append(0, State{{0.1}}, State{{0.5 + 0.001 * (i % 5)}}, -1);
+  td.append(0, State{{0.1}}, State{{0.58}}, -1);  // noise, 0.076 from the cluster: attached
+  td.append(0, State{{0.1}}, State{{0.95}}, -1);  // noise, far: dropped and counted
+  const dpa::test::BruteDbscan dbscan;
+  PartitionStats stats;
+  auto parts = partition_option(td, 0, dbscan, {}, &stats);
+  REQUIRE(parts.size() == 1);
+  CHECK(parts[0].size() == 21);
+  CHECK(stats.noise_rows == 2);
+  CHECK(stats.noise_attached == 1);
+  CHECK(stats.noise_dropped == 1);
+}
+
+TEST_CASE("partition: tiny pieces attach to the nearest partition or stay alone", "[abstraction][partition]") {
+  dpa::TransitionData td(2);
+  add_rows(td, 0, State{{0.1, 0.0}}, State{{0.5, 0.0}}, 30);
+  add_rows(td, 0, State{{0.6, 0.0}}, State{{0.3, 0.0}}, 30);
+  // Three rows with their own effect (mask {1}) from x = 0.1: too few for a start cluster; they
+  // attach to the partition starting at 0.1 as its second outcome.
+  for (int i = 0; i < 3; ++i) td.append(0, State{{0.1, 0.0}}, State{{0.1, 0.5}}, -1);
+  // Two rows from far away (x = 0.95) with the same rare effect: kept as a partition of their own.
+  for (int i = 0; i < 2; ++i) td.append(0, State{{0.95, 1.0}}, State{{0.95, 0.5}}, -1);
+  dpa::test::BruteDbscan dbscan;
+  dbscan.min_samples = 5;
+  PartitionStats stats;
+  auto parts = partition_option(td, 0, dbscan, {}, &stats);
+  REQUIRE(parts.size() == 3);
+  REQUIRE(parts[0].outcomes.size() == 2);
+  CHECK(parts[0].outcomes[1].rows.size() == 3);
+  CHECK(parts[0].outcomes[1].mask == dpa::Mask{1});
+  CHECK(parts[1].size() == 30);
+  CHECK(parts[2].size() == 2);
+  CHECK(stats.tiny_pieces >= 2);
+  CHECK(stats.tiny_attached >= 1);
+  // Nothing is lost.
+  CHECK(parts[0].size() + parts[1].size() + parts[2].size() == td.size());
+}
+
+TEST_CASE("partition: empty masks are dropped and counted; an unknown option is an error", "[abstraction][partition]") {
+  dpa::TransitionData td(1);
+  for (int i = 0; i < 10; ++i) td.append(0, State{{0.1}}, State{{0.5}}, -1);
+  for (int i = 0; i < 4; ++i) td.append(0, State{{0.1}}, State{{0.1}}, -1);  // nothing changed
+  const dpa::test::BruteDbscan dbscan;
+  PartitionStats stats;
+  auto parts = partition_option(td, 0, dbscan, {}, &stats);
+  REQUIRE(parts.size() == 1);
+  CHECK(parts[0].size() == 10);
+  CHECK(stats.empty_mask_rows == 4);
+  CHECK_THROWS_WITH(partition_option(td, 3, dbscan), Catch::Contains("option 3 has no transitions"));
+  dpa::abstraction::PartitionConfig bad;
+  bad.min_cluster_size = 0;
+  CHECK_THROWS_AS(partition_option(td, 0, dbscan, bad), dpa::Error);
+}
