@@ -1,0 +1,182 @@
+// Precondition learning (skills-to-symbols §4): a probabilistic classifier per partition, trained on
+// the partition's start states (positives) against the option's infeasible initiation states and the
+// start states of the option's other partitions (negatives), under a sample cap that keeps all
+// positives when they are the minority (§13.5).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+#include <span>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "dpa/abstraction/common.hpp"
+#include "dpa/abstraction/partition.hpp"
+#include "dpa/core/concepts.hpp"
+#include "dpa/core/dataset.hpp"
+#include "dpa/core/error.hpp"
+#include "dpa/core/types.hpp"
+
+namespace dpa::abstraction {
+
+struct PreconditionConfig {
+  // Cap on positives + negatives per classifier (the published run's 10,000; 0 = no cap).
+  Index max_samples = 10000;
+  // Add the start states of the option's other partitions as negatives (the reference's default).
+  bool augment_negatives = true;
+  // Below the cap's share, keep every positive and draw only negatives (§13.5). With false, the
+  // reference's rule: keep all positives only below `few_positives`, else keep the class ratio.
+  bool keep_minority_positives = true;
+  Index few_positives = 100;
+};
+
+// A labelled training set: positives first, then negatives (labels 1, 0).
+struct TrainingSet {
+  Points X;
+  Labels y;
+  Index positives = 0;
+  Index negatives = 0;
+};
+
+// Picks rows under the cap (§4.2, with §13.5), then copies them once. `pos_source`/`neg_source`
+// give, for each candidate, the matrix and column it comes from.
+struct SampleSource {
+  const PointsView* points;
+  Index column;
+};
+
+inline TrainingSet make_training_set(const std::vector<SampleSource>& pos, const std::vector<SampleSource>& neg,
+                                     const PreconditionConfig& config, Rng& rng) {
+  const auto np = static_cast<Index>(pos.size());
+  const auto nn = static_cast<Index>(neg.size());
+  Index keep_p = np, keep_n = nn;
+  if (config.max_samples > 0 && np + nn > config.max_samples) {
+    const Index cap = config.max_samples;
+    const bool keep_all_pos = config.keep_minority_positives ? np <= nn : np < config.few_positives;
+    if (keep_all_pos && np < cap) {
+      keep_n = cap - np;
+    } else if (keep_all_pos) {  // positives alone exceed the cap: halve it between the classes
+      keep_n = std::min(nn, cap / 2);
+      keep_p = cap - keep_n;
+    } else {
+      keep_n = static_cast<Index>(std::llround(static_cast<double>(cap) * static_cast<double>(nn) /
+                                               static_cast<double>(np + nn)));
+      keep_p = cap - keep_n;
+    }
+  }
+  const auto pick_p = sample_without_replacement(np, keep_p, rng);
+  const auto pick_n = sample_without_replacement(nn, keep_n, rng);
+  const Index dim = pos.empty() ? (neg.empty() ? 0 : neg[0].points->rows()) : pos[0].points->rows();
+  TrainingSet t;
+  t.positives = static_cast<Index>(pick_p.size());
+  t.negatives = static_cast<Index>(pick_n.size());
+  t.X.resize(dim, t.positives + t.negatives);
+  t.y.resize(t.positives + t.negatives);
+  Index c = 0;
+  for (Index i : pick_p) {
+    const auto& s = pos[static_cast<std::size_t>(i)];
+    t.X.col(c) = s.points->col(s.column);
+    t.y(c++) = 1;
+  }
+  for (Index i : pick_n) {
+    const auto& s = neg[static_cast<std::size_t>(i)];
+    t.X.col(c) = s.points->col(s.column);
+    t.y(c++) = 0;
+  }
+  return t;
+}
+
+// The learned precondition of one partition. When the option was never infeasible and has no
+// other partition there is nothing to tell apart: the precondition is then "always" (empty mask,
+// probability 1), documented rather than an error, because such an option runs everywhere seen.
+template <typename Classifier>
+  requires ProbabilisticClassifier<Classifier>
+class Precondition {
+public:
+  Precondition() = default;
+  Precondition(Classifier classifier, Mask mask, Index positives, Index negatives)
+      : classifier_(std::move(classifier)), mask_(std::move(mask)), positives_(positives), negatives_(negatives) {}
+  static Precondition always(Index positives) {
+    Precondition p;
+    p.positives_ = positives;
+    return p;
+  }
+
+  bool is_always() const { return !classifier_.has_value(); }
+  // The state variables the classifier reads (sorted); empty for "always".
+  const Mask& mask() const { return mask_; }
+  const Classifier* classifier() const { return classifier_ ? &*classifier_ : nullptr; }
+  Index positives() const { return positives_; }  // training set sizes after the cap
+  Index negatives() const { return negatives_; }
+
+  template <typename Derived>
+  double probability(const Eigen::MatrixBase<Derived>& state) const {
+    if (!classifier_) return 1.0;
+    return classifier_->probability(State(state));
+  }
+  Eigen::VectorXd probabilities(const Points& states) const {
+    if (!classifier_) return Eigen::VectorXd::Ones(states.cols());
+    Eigen::VectorXd p = classifier_->probabilities(states);
+    if (p.size() != states.cols())
+      fail("Precondition: the classifier returned {} probabilities for {} points", p.size(), states.cols());
+    return p;
+  }
+
+private:
+  std::optional<Classifier> classifier_;
+  Mask mask_;
+  Index positives_ = 0, negatives_ = 0;
+};
+
+// The mask a fitted classifier reads: its features() when it has them, else every variable.
+template <typename Classifier>
+Mask classifier_mask(const Classifier& c, Index state_dim) {
+  Mask mask;
+  if constexpr (HasFeatures<Classifier>) {
+    for (int v : c.features()) mask.push_back(v);
+    std::sort(mask.begin(), mask.end());
+    mask.erase(std::unique(mask.begin(), mask.end()), mask.end());
+    for (int v : mask)
+      if (v < 0 || v >= state_dim) fail("Precondition: the classifier selected variable {} of {}", v, state_dim);
+  } else {
+    for (Index v = 0; v < state_dim; ++v) mask.push_back(static_cast<int>(v));
+  }
+  return mask;
+}
+
+// Learns the precondition of `partitions[which]`; `partitions` are all partitions of its option.
+template <typename Classifier>
+  requires ProbabilisticClassifier<Classifier>
+Precondition<Classifier> learn_precondition(const TransitionData& transitions, const InitiationData& initiation,
+                                            std::span<const Partition> partitions, std::size_t which,
+                                            const Classifier& prototype, const PreconditionConfig& config, Rng& rng) {
+  if (which >= partitions.size()) fail("learn_precondition: partition {} of {}", which, partitions.size());
+  const Partition& part = partitions[which];
+  if (initiation.state_dim() != transitions.state_dim())
+    fail("learn_precondition: initiation data has dimension {}, transitions {}", initiation.state_dim(),
+         transitions.state_dim());
+  const PointsView starts = transitions.states();
+  const PointsView init_states = initiation.states();
+  std::vector<SampleSource> pos, neg;
+  for (Index r : part.rows()) pos.push_back({&starts, r});
+  if (pos.empty()) fail("learn_precondition: option {} partition {} has no rows", part.option, part.index);
+  for (Index r : initiation.rows_of(part.option))
+    if (!initiation.feasible(r)) neg.push_back({&init_states, r});
+  if (config.augment_negatives)
+    for (const auto& other : partitions) {
+      if (&other == &part) continue;
+      if (other.option != part.option) fail("learn_precondition: partitions of options {} and {} mixed", part.option, other.option);
+      for (Index r : other.rows()) neg.push_back({&starts, r});
+    }
+  if (neg.empty()) return Precondition<Classifier>::always(static_cast<Index>(pos.size()));
+  TrainingSet t = make_training_set(pos, neg, config, rng);
+  Classifier c = prototype;
+  c.fit(t.X, t.y, rng);
+  Mask mask = classifier_mask(c, transitions.state_dim());
+  return Precondition<Classifier>(std::move(c), std::move(mask), t.positives, t.negatives);
+}
+
+}  // namespace dpa::abstraction
