@@ -1,0 +1,192 @@
+// Symbols (skills-to-symbols §7): a symbol is a density estimator over exactly one factor with a
+// stable integer id. The vocabulary holds start symbols (the reset states projected onto each
+// factor) and effect symbols (each outcome's density projected onto each factor it changes),
+// de-duplicated by comparing per-dimension mean vectors and sample ranges (§13.7).
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "dpa/abstraction/common.hpp"
+#include "dpa/abstraction/effect.hpp"
+#include "dpa/abstraction/factors.hpp"
+#include "dpa/core/concepts.hpp"
+#include "dpa/core/error.hpp"
+#include "dpa/core/types.hpp"
+
+namespace dpa::abstraction {
+
+struct SymbolConfig {
+  // Samples drawn once per symbol from its own fixed-seed stream; they serve de-duplication,
+  // grounding and goal search, so that no comparison or score depends on call order.
+  Index samples = 100;
+  // Two symbols on one factor are the same if their sample mean vectors are within this distance
+  // (Euclidean) and their sample ranges meet in every variable.
+  double mean_gap = 0.1;
+  bool range_test = true;
+};
+
+template <typename Density>
+  requires DensityEstimator<Density>
+class Symbol {
+public:
+  Symbol(int factor, Mask variables, Density density, Rng& rng, Index samples)
+      : factor_(factor), variables_(std::move(variables)), density_(std::move(density)) {
+    if (density_.dim() != static_cast<Index>(variables_.size()))
+      fail("Symbol: a density of dimension {} for a factor of {} variables", density_.dim(), variables_.size());
+    if (samples < 1) fail("SymbolConfig: samples {} must be >= 1", samples);
+    samples_ = density_.sample(samples, rng);
+    if (samples_.rows() != density_.dim() || samples_.cols() != samples)
+      fail("Symbol: the density returned a {}x{} sample for {}x{}", samples_.rows(), samples_.cols(), density_.dim(), samples);
+    mean_ = samples_.rowwise().mean();
+    lo_ = samples_.rowwise().minCoeff();
+    hi_ = samples_.rowwise().maxCoeff();
+    // The lowest density among its own samples: a state at least this likely lies inside the
+    // region holding (nearly) all of the symbol's mass.
+    const Eigen::VectorXd ld = density_.log_density(samples_);
+    floor_ = ld.minCoeff();
+  }
+
+  int id() const { return id_; }
+  int factor() const { return factor_; }
+  const Mask& variables() const { return variables_; }
+  const Density& density() const { return density_; }
+  const Points& samples() const { return samples_; }  // variables x samples
+  const State& mean() const { return mean_; }
+  const State& lower() const { return lo_; }  // per-variable sample range
+  const State& upper() const { return hi_; }
+  bool is_start() const { return start_; }
+  double log_density_floor() const { return floor_; }
+
+  // log p(state restricted to the factor).
+  template <typename Derived>
+  double log_density(const Eigen::MatrixBase<Derived>& state) const {
+    Points x(static_cast<Index>(variables_.size()), 1);
+    for (std::size_t v = 0; v < variables_.size(); ++v) x(static_cast<Index>(v), 0) = state(variables_[v]);
+    return density_.log_density(x)(0);
+  }
+  // Whether the symbol holds in a full low-level state: the state's factor values are at least as
+  // likely as the symbol's least likely own sample.
+  template <typename Derived>
+  bool holds(const Eigen::MatrixBase<Derived>& state) const {
+    return log_density(state) >= floor_;
+  }
+
+  // The comparison of §13.7 (same factor, close mean vectors, overlapping ranges).
+  bool same_as(const Symbol& other, const SymbolConfig& config) const {
+    if (factor_ != other.factor_ || variables_ != other.variables_) return false;
+    if ((mean_ - other.mean_).norm() > config.mean_gap) return false;
+    if (config.range_test)
+      for (Index v = 0; v < lo_.size(); ++v)
+        if (lo_(v) > other.hi_(v) || other.lo_(v) > hi_(v)) return false;
+    return true;
+  }
+
+private:
+  template <typename D>
+    requires DensityEstimator<D>
+  friend class Vocabulary;
+
+  int id_ = -1;
+  int factor_;
+  Mask variables_;
+  Density density_;
+  Points samples_;
+  State mean_, lo_, hi_;
+  double floor_ = -std::numeric_limits<double>::infinity();
+  bool start_ = false;
+};
+
+// The symbols in id order. Adding returns the id of the first existing symbol the candidate equals
+// (the candidate is dropped), else appends it. Candidates must be added in canonical order.
+template <typename Density>
+  requires DensityEstimator<Density>
+class Vocabulary {
+public:
+  int add(Symbol<Density> candidate, const SymbolConfig& config, bool start = false) {
+    for (auto& s : symbols_)
+      if (s.same_as(candidate, config)) {
+        s.start_ = s.start_ || start;
+        return s.id_;
+      }
+    candidate.id_ = static_cast<int>(symbols_.size());
+    candidate.start_ = start;
+    symbols_.push_back(std::move(candidate));
+    return symbols_.back().id_;
+  }
+
+  std::size_t size() const { return symbols_.size(); }
+  const Symbol<Density>& operator[](std::size_t id) const { return symbols_.at(id); }
+  const std::vector<Symbol<Density>>& symbols() const { return symbols_; }
+  std::vector<int> on_factor(int factor) const {
+    std::vector<int> out;
+    for (const auto& s : symbols_)
+      if (s.factor() == factor) out.push_back(s.id());
+    return out;
+  }
+
+private:
+  std::vector<Symbol<Density>> symbols_;
+};
+
+// Draws candidate k of the canonical order with its own stream, so that the samples (hence every
+// comparison) depend only on the seed and the candidate's position.
+class CandidateStreams {
+public:
+  explicit CandidateStreams(std::uint64_t seed) : seed_(seed) {}
+  Rng next() { return task_rng(seed_, Stage::symbol, count_++); }
+
+private:
+  std::uint64_t seed_;
+  std::uint64_t count_ = 0;
+};
+
+// Start symbols: one density over all variables of the reset states (one per column), projected
+// onto each factor in factor order. Returns one symbol id per factor.
+template <typename Density>
+  requires DensityEstimator<Density>
+std::vector<int> add_start_symbols(Vocabulary<Density>& vocabulary, const FactorSet& factors, const Points& initial_states,
+                                   const Density& prototype, const SymbolConfig& config, CandidateStreams& streams,
+                                   Rng& fit_rng) {
+  if (initial_states.cols() == 0) fail("add_start_symbols: no initial states (reset states) were recorded");
+  Density full = prototype;
+  full.fit(initial_states, fit_rng);
+  std::vector<int> ids;
+  Mask all(static_cast<std::size_t>(initial_states.rows()));
+  for (std::size_t v = 0; v < all.size(); ++v) all[v] = static_cast<int>(v);
+  for (std::size_t f = 0; f < factors.size(); ++f) {
+    const auto keep = positions_in(factors[f], all, "add_start_symbols");
+    Rng stream = streams.next();
+    ids.push_back(vocabulary.add(Symbol<Density>(static_cast<int>(f), factors[f], full.marginal(keep), stream, config.samples),
+                                 config, true));
+  }
+  return ids;
+}
+
+// The symbols an outcome's effect asserts: its density projected onto each factor of its mask, in
+// factor order (the density itself when the mask is one factor).
+template <typename Density>
+  requires DensityEstimator<Density>
+std::vector<int> add_effect_symbols(Vocabulary<Density>& vocabulary, const FactorSet& factors, const Effect<Density>& effect,
+                                    const SymbolConfig& config, CandidateStreams& streams) {
+  std::vector<int> ids;
+  const auto fs = factors.cover(effect.mask);
+  for (int f : fs) {
+    const Mask& vars = factors[static_cast<std::size_t>(f)];
+    Rng stream = streams.next();
+    if (fs.size() == 1) {
+      ids.push_back(vocabulary.add(Symbol<Density>(f, vars, effect.density, stream, config.samples), config));
+    } else {
+      const auto keep = positions_in(vars, effect.mask, "add_effect_symbols");
+      ids.push_back(vocabulary.add(Symbol<Density>(f, vars, effect.density.marginal(keep), stream, config.samples), config));
+    }
+  }
+  return ids;
+}
+
+}  // namespace dpa::abstraction
