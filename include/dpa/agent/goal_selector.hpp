@@ -1,0 +1,136 @@
+// Goal selectors (intrinsic motivation, discover-plan-act.md §6): each cycle the agent asks one for a
+// low-level target state; a plan to it (ω^EX) pushes the next cycle's exploration towards that state.
+// Action babbling never proposes one; goal babbling picks a visited state; distance babbling the far one.
+#pragma once
+
+#include <cmath>
+#include <optional>
+#include <random>
+
+#include "dpa/core/concepts.hpp"
+#include "dpa/core/dataset.hpp"
+#include "dpa/core/error.hpp"
+#include "dpa/core/types.hpp"
+
+namespace dpa::agent {
+
+// What a selector sees: everything the agent has experienced so far. A view, never a copy: the
+// loop builds one per cycle over its accumulated data.
+struct Experience {
+  const TransitionData& transitions;
+  // s_init of η(s). Empty = the mean of the recorded reset states (transitions.initial_states()),
+  // which is the reset state itself when resets are deterministic; the published driver's "first
+  // row of the table" is the reset state only by accident of its row order (§6.3).
+  std::optional<State> initial_state{};
+};
+
+// Which recorded states count as "visited": the published selectors draw from the start states of
+// the transitions (a state the agent stood in and chose an option from, so it lies inside some
+// initiation set); end states add the frontier states nothing has started from yet.
+enum class VisitedStates { start, start_and_end };
+
+namespace detail {
+
+inline Index visited_count(const TransitionData& t, VisitedStates which) {
+  return which == VisitedStates::start ? t.size() : 2 * t.size();
+}
+
+inline StateView visited_state(const TransitionData& t, VisitedStates which, Index k) {
+  if (which == VisitedStates::start || k < t.size()) return t.state(k);
+  return t.next_state(k - t.size());
+}
+
+inline State origin_of(const Experience& e) {
+  const auto& t = e.transitions;
+  if (e.initial_state) {
+    if (e.initial_state->size() != t.state_dim())
+      fail("DistanceGoalBabbling: initial state has dimension {}, the transitions {}", e.initial_state->size(),
+           t.state_dim());
+    return *e.initial_state;
+  }
+  const PointsView resets = t.initial_states();
+  if (resets.cols() > 0) return resets.rowwise().mean();
+  return t.state(0);  // unreachable through TransitionData::append (it records one), kept for safety
+}
+
+}  // namespace detail
+
+// AB: the baseline random walk. No target, so no ω^EX and every cycle explores from the reset state.
+struct ActionBabbling {
+  std::optional<State> select(const Experience&, Rng&) const { return std::nullopt; }
+};
+
+// GB: a visited state drawn uniformly (the published driver: one transition row, its start state).
+struct GoalBabblingConfig {
+  VisitedStates visited = VisitedStates::start;
+};
+
+class GoalBabbling {
+public:
+  explicit GoalBabbling(GoalBabblingConfig config = {}) : config_(config) {}
+  const GoalBabblingConfig& config() const { return config_; }
+
+  std::optional<State> select(const Experience& e, Rng& rng) const {
+    const Index n = detail::visited_count(e.transitions, config_.visited);
+    if (n == 0) return std::nullopt;
+    std::uniform_int_distribution<Index> pick(0, n - 1);
+    return State(detail::visited_state(e.transitions, config_.visited, pick(rng)));
+  }
+
+private:
+  GoalBabblingConfig config_;
+};
+
+// DB: argmax over visited s of η(s) = ‖s_init − s + Z‖₂, Z ~ N(0, σ² I) drawn fresh for every state.
+//
+// Default σ = 0.1 per dimension, the published driver's value, not the paper's N(0, 1): the states are
+// normalised to about [0, 1], so with σ = 1 the noise norm (≈ √D ≈ 3 in the Treasure Game's 9-D
+// states) is several times the largest real distance (≈ 1.5) and the argmax is decided by the noise,
+// i.e. DB degenerates into goal babbling. σ = 0.1 (≈ 67 px in x) only breaks ties between states at
+// nearly the same distance, so repeated calls (the loop's retries after "no plan") still propose
+// different far-away states. σ = 0 is the deterministic farthest state.
+struct DistanceGoalBabblingConfig {
+  double sigma = 0.1;
+  VisitedStates visited = VisitedStates::start;
+};
+
+class DistanceGoalBabbling {
+public:
+  explicit DistanceGoalBabbling(DistanceGoalBabblingConfig config = {}) : config_(config) {
+    if (!(config_.sigma >= 0) || !std::isfinite(config_.sigma))
+      fail("DistanceGoalBabbling: sigma {} must be finite and >= 0", config_.sigma);
+  }
+  const DistanceGoalBabblingConfig& config() const { return config_; }
+
+  std::optional<State> select(const Experience& e, Rng& rng) const {
+    const auto& t = e.transitions;
+    const Index n = detail::visited_count(t, config_.visited);
+    if (n == 0) return std::nullopt;
+    const State origin = detail::origin_of(e);
+    std::normal_distribution<double> noise(0.0, 1.0);
+    State diff(t.state_dim());
+    Index best = 0;
+    double best_d = -1;
+    for (Index k = 0; k < n; ++k) {
+      diff = origin - detail::visited_state(t, config_.visited, k);
+      // Draws are skipped entirely for σ = 0 so that the result is exactly the farthest state.
+      if (config_.sigma > 0)
+        for (Index i = 0; i < diff.size(); ++i) diff(i) += config_.sigma * noise(rng);
+      const double d = diff.squaredNorm();  // same argmax as the norm
+      if (d > best_d) {  // strict: ties keep the earliest row
+        best_d = d;
+        best = k;
+      }
+    }
+    return State(detail::visited_state(t, config_.visited, best));
+  }
+
+private:
+  DistanceGoalBabblingConfig config_;
+};
+
+static_assert(GoalSelector<ActionBabbling, Experience>);
+static_assert(GoalSelector<GoalBabbling, Experience>);
+static_assert(GoalSelector<DistanceGoalBabbling, Experience>);
+
+}  // namespace dpa::agent

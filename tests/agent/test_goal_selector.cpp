@@ -1,0 +1,126 @@
+#include <dpa/agent/goal_selector.hpp>
+
+#include <map>
+#include <set>
+
+#include <catch2/catch.hpp>
+
+namespace {
+
+// A hand-built history on a 2-D plane: one episode from the reset state (0, 0) that walks along
+// the x axis to (0.5, 0) and then up to (0.5, 0.2); the farthest start state from the reset is
+// (0.5, 0.1), the farthest end state (0.5, 0.2).
+dpa::TransitionData history() {
+  dpa::TransitionData t(2);
+  dpa::State reset(2);
+  reset << 0, 0;
+  t.begin_episode(0, reset);
+  const double xs[] = {0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.5, 0.5};
+  const double ys[] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.2};
+  for (int k = 0; k < 7; ++k) {
+    dpa::State s(2), n(2);
+    s << xs[k], ys[k];
+    n << xs[k + 1], ys[k + 1];
+    t.append(k % 2, s, n, -1.0, 0);
+  }
+  return t;
+}
+
+dpa::State point(double x, double y) {
+  dpa::State s(2);
+  s << x, y;
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("Action babbling never proposes a target", "[goal_selector]") {
+  auto t = history();
+  dpa::Rng rng(1);
+  dpa::agent::ActionBabbling ab;
+  for (int i = 0; i < 5; ++i) CHECK_FALSE(ab.select({t}, rng).has_value());
+}
+
+TEST_CASE("Goal babbling draws start states uniformly, end states only when asked", "[goal_selector]") {
+  auto t = history();
+  dpa::Rng rng(7);
+  dpa::agent::GoalBabbling gb;
+  std::map<std::pair<double, double>, int> counts;
+  const int draws = 6000;
+  for (int i = 0; i < draws; ++i) {
+    auto s = gb.select({t}, rng);
+    REQUIRE(s);
+    counts[{(*s)(0), (*s)(1)}]++;
+  }
+  // exactly the seven start states, each about 1/7 of the draws (binomial sd ≈ 27)
+  REQUIRE(counts.size() == 7);
+  for (const auto& [state, c] : counts) {
+    CHECK(c > draws / 7 - 140);
+    CHECK(c < draws / 7 + 140);
+  }
+  CHECK(counts.count({0.5, 0.2}) == 0);
+
+  dpa::agent::GoalBabbling both({.visited = dpa::agent::VisitedStates::start_and_end});
+  bool saw_end_only_state = false;
+  for (int i = 0; i < 500 && !saw_end_only_state; ++i) saw_end_only_state = (*both.select({t}, rng))(1) > 0.15;
+  CHECK(saw_end_only_state);
+}
+
+TEST_CASE("Goal babbling and distance babbling return nothing without experience", "[goal_selector]") {
+  dpa::TransitionData empty(2);
+  dpa::Rng rng(3);
+  CHECK_FALSE(dpa::agent::GoalBabbling{}.select({empty}, rng));
+  CHECK_FALSE(dpa::agent::DistanceGoalBabbling{}.select({empty}, rng));
+}
+
+TEST_CASE("Distance babbling with sigma = 0 picks the farthest visited state", "[goal_selector]") {
+  auto t = history();
+  dpa::Rng rng(11);
+  dpa::agent::DistanceGoalBabbling db({.sigma = 0});
+  auto s = db.select({t}, rng);
+  REQUIRE(s);
+  CHECK(s->isApprox(point(0.5, 0.1)));
+
+  // from an explicit origin at the far end, the reset state (0, 0) is the farthest
+  auto back = db.select({t, point(0.5, 0.1)}, rng);
+  REQUIRE(back);
+  CHECK(back->isApprox(point(0, 0)));
+
+  dpa::agent::DistanceGoalBabbling db_ends({.sigma = 0, .visited = dpa::agent::VisitedStates::start_and_end});
+  CHECK(db_ends.select({t}, rng)->isApprox(point(0.5, 0.2)));
+}
+
+TEST_CASE("Distance babbling's noise varies the pick among far states only", "[goal_selector]") {
+  auto t = history();
+  dpa::agent::DistanceGoalBabbling db;  // sigma = 0.1
+  REQUIRE(db.config().sigma == 0.1);
+  dpa::Rng rng(5);
+  std::set<std::pair<double, double>> picked;
+  int near = 0, far = 0;
+  const int draws = 1000;
+  for (int i = 0; i < draws; ++i) {
+    auto s = db.select({t}, rng);
+    REQUIRE(s);
+    picked.insert({(*s)(0), (*s)(1)});
+    near += (*s)(0) <= 0.1;
+    far += (*s)(0) >= 0.4;
+  }
+  // The noise spreads the pick over the far states; a near state (x <= 0.1) needs a 4σ draw to win.
+  CHECK(picked.size() >= 2);
+  CHECK(near < draws / 100);
+  CHECK(far > draws * 8 / 10);
+  // a large sigma swamps the distances: the reset-side states get picked too (DB -> GB)
+  dpa::agent::DistanceGoalBabbling wild({.sigma = 1.0});
+  bool near_picked = false;
+  for (int i = 0; i < 300 && !near_picked; ++i) near_picked = (*wild.select({t}, rng))(0) <= 0.1;
+  CHECK(near_picked);
+}
+
+TEST_CASE("Distance babbling is reproducible for a seed and rejects bad settings", "[goal_selector]") {
+  auto t = history();
+  dpa::agent::DistanceGoalBabbling db;
+  dpa::Rng a(42), b(42);
+  for (int i = 0; i < 20; ++i) CHECK(*db.select({t}, a) == *db.select({t}, b));
+  CHECK_THROWS_AS(dpa::agent::DistanceGoalBabbling({.sigma = -1}), dpa::Error);
+  CHECK_THROWS_WITH(db.select({t, dpa::State::Zero(3)}, a), Catch::Contains("dimension 3"));
+}
