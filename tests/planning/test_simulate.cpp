@@ -1,0 +1,73 @@
+#include <dpa/planning/simulate.hpp>
+
+#include <catch2/catch.hpp>
+
+#include "planning_fixtures.hpp"
+
+namespace pl = dpa::planning;
+
+TEST_CASE("Monte Carlo success of the optimal reference plan matches its exact probability", "[planning][simulate]") {
+  auto m = dpa::test::reference_model();
+  if (!m) return;
+  pl::Task task = pl::compile(m->domain, m->problem);
+  auto plan = pl::DeterminizedAStar::optimal().solve(task, {});
+  REQUIRE(plan);
+  double exact = dpa::test::exact_success(*m, plan->actions);
+  CHECK(pl::success_probability(task, *plan) == Approx(exact).margin(1e-12));
+  CHECK(exact >= plan->probability - 1e-12);  // the planned trajectory is one way to succeed
+  dpa::Rng rng(42);
+  auto mc = pl::simulate(task, *plan, 20000, rng);
+  CHECK(mc.trials == 20000);
+  CHECK(std::abs(mc.success_rate - exact) <= 4 * std::sqrt(exact * (1 - exact) / 20000) + 1e-3);
+  CHECK(mc.mean_reward < 0);  // every reference action costs reward
+
+  SECTION("FF-Replan is not worse than the open-loop plan") {
+    auto planner = pl::DeterminizedAStar::fast();
+    dpa::Rng replan_rng(7);
+    auto r = pl::replan_execute(planner, task, {200, 200, 100, {100'000, 1.0}}, replan_rng);
+    CHECK(r.trials == 200);
+    CHECK(r.success_rate >= exact - 4 * std::sqrt(exact * (1 - exact) / 200) - 0.02);
+    CHECK(r.mean_steps >= static_cast<double>(plan->size()));
+  }
+}
+
+TEST_CASE("Open-loop and replanning execution on a retry domain", "[planning][simulate]") {
+  // (try) succeeds half the time and otherwise does nothing; (break) is the failure absorbing state.
+  auto m = dpa::test::model_from_text(R"((define (domain Retry)
+    (:predicates (notfailed) (done))
+    (:action try :parameters () :precondition (notfailed) :effect (probabilistic 0.5 (done) 0.1 (not (notfailed))))))",
+                                      "(define (problem p) (:domain Retry) (:init (notfailed)) (:goal (done)))");
+  pl::Task task = pl::compile(m.domain, m.problem);
+  auto planner = pl::DeterminizedAStar::optimal();
+  auto plan = planner.solve(task, {});
+  REQUIRE(plan);
+  REQUIRE(plan->size() == 1);
+  CHECK(pl::success_probability(task, *plan) == Approx(0.5));
+  dpa::Rng rng(1);
+  auto open_loop = pl::simulate(task, *plan, 4000, rng);
+  CHECK(open_loop.success_rate == Approx(0.5).margin(0.04));
+  // Replanning retries after "nothing happens" (prob 0.4) and stops only at success or failure:
+  // P(success) = 0.5 / (0.5 + 0.1) = 5/6.
+  auto replan = pl::replan_execute(planner, task, {4000, 200, 200, {1000, 1.0}}, rng);
+  CHECK(replan.success_rate == Approx(5.0 / 6).margin(0.03));
+  CHECK(replan.mean_replans > 0);
+  CHECK(replan.no_plan > 0);  // after the failure outcome no plan exists
+
+  // A plan of two tries, computed exactly: 0.5 + 0.4 * 0.5.
+  pl::Plan twice = *plan;
+  twice.actions.push_back(twice.actions[0]);
+  twice.outcomes.push_back(twice.outcomes[0]);
+  CHECK(pl::success_probability(task, twice) == Approx(0.7));
+  CHECK(dpa::test::exact_success(m, twice.actions) == Approx(0.7));
+}
+
+TEST_CASE("Simulation refuses a plan that does not belong to the task", "[planning][simulate]") {
+  auto m = dpa::test::model_from_text("(define (domain D) (:predicates (a)) (:action x :parameters () :effect (a)))",
+                                      "(define (problem p) (:domain D) (:init) (:goal (a)))");
+  pl::Task task = pl::compile(m.domain, m.problem);
+  pl::Plan bad;
+  bad.actions = {3};
+  bad.outcomes = {0};
+  dpa::Rng rng(0);
+  CHECK_THROWS_WITH(pl::simulate(task, bad, 1, rng), Catch::Contains("step 0 names action 3"));
+}
