@@ -1,0 +1,131 @@
+// plan: reads a PPDDL domain and problem, plans in-process with the built-in determinized planner and
+// reports the plan (one action a line with its option), its probability, the simulated success rate
+// and the time each stage took.
+//
+//   plan domain.ppddl problem.ppddl [--optimal | --fast] [--most-likely] [--simulate N] [--replan N]
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include <dpa/planning/search.hpp>
+#include <dpa/planning/simulate.hpp>
+#include <dpa/ppddl/parser.hpp>
+
+namespace {
+
+double ms_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+}
+
+// The option an action stands for: its id when known, else the option name of the reference form
+// "<option>-partition-<p>-<k>".
+std::string option_label(const dpa::planning::Action& a) {
+  if (a.option) return fmt::format("option {}", *a.option);
+  auto at = a.name.rfind("-partition-");
+  return at == std::string::npos ? std::string("-") : a.name.substr(0, at);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Plan in a PPDDL model with dpa's built-in determinized planner"};
+  std::string domain_path, problem_path;
+  bool optimal = false, fast = false, most_likely = false;
+  std::size_t simulate = 0, replan = 0, max_expansions = 1'000'000;
+  double max_seconds = 10;
+  std::uint64_t seed = 0;
+  std::vector<std::string> option_names;
+  app.add_option("domain", domain_path, "the PPDDL domain file")->required()->check(CLI::ExistingFile);
+  app.add_option("problem", problem_path, "the PPDDL problem file")->required()->check(CLI::ExistingFile);
+  auto* optimal_flag = app.add_flag("--optimal", optimal, "A* with h_max: an optimal plan (the default)");
+  app.add_flag("--fast", fast, "greedy best-first search with h_FF: a plan quickly")->excludes(optimal_flag);
+  app.add_flag("--most-likely", most_likely, "cost -log p per outcome: the plan whose planned outcomes are most likely");
+  app.add_option("--simulate", simulate, "Monte Carlo runs of the open-loop plan in the model");
+  app.add_option("--replan", replan, "runs of the FF-Replan executor in the model");
+  app.add_option("--seed", seed, "seed of the simulations");
+  app.add_option("--max-expansions", max_expansions, "search budget: expansions");
+  app.add_option("--max-seconds", max_seconds, "search budget: seconds");
+  app.add_option("--option-names", option_names, "option names, in id order (maps reference-style action names to ids)")
+      ->delimiter(',');
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    namespace pl = dpa::planning;
+    auto t0 = std::chrono::steady_clock::now();
+    auto domain = dpa::ppddl::read_domain(domain_path);
+    auto problem = dpa::ppddl::read_problem(problem_path, &domain);
+    double parse_ms = ms_since(t0);
+
+    auto t1 = std::chrono::steady_clock::now();
+    pl::CompileOptions compile_options;
+    compile_options.option_names = option_names;
+    pl::Task task = pl::compile(domain, problem, compile_options);
+    double compile_ms = ms_since(t1);
+
+    auto cost = most_likely ? pl::CostModel::neg_log_probability : pl::CostModel::unit;
+    auto planner = fast ? pl::DeterminizedAStar::fast(cost) : pl::DeterminizedAStar::optimal(cost);
+    pl::SearchBudget budget{max_expansions, max_seconds};
+    auto t2 = std::chrono::steady_clock::now();
+    auto plan = planner.solve(task, budget);
+    double plan_ms = ms_since(t2);
+
+    fmt::print("domain {}: {} facts, {} actions; problem {}\n", domain.name, task.fact_count(), task.action_count(),
+               problem.name);
+    fmt::print("planner: {} with {}, {} cost\n", fast ? "greedy best-first" : "A*", pl::to_string(planner.config().heuristic),
+               most_likely ? "-log p" : "unit");
+    const auto& stats = planner.last_stats();
+    if (!plan) {
+      fmt::print("no plan: {} ({} expanded, {} generated, {:.3f} ms)\n",
+                 stats.budget_exhausted ? "the budget ran out" : "the goal is unreachable", stats.expanded,
+                 stats.generated, plan_ms);
+      return 2;
+    }
+    fmt::print("plan of {} steps:\n", plan->size());
+    for (std::size_t k = 0; k < plan->size(); ++k) {
+      const auto& a = task.actions[plan->actions[k]];
+      fmt::print("  {:3d}  {:<45}  {:<20}  p={:.3f}\n", k + 1, a.name, option_label(a),
+                 a.outcomes[plan->outcomes[k]].probability);
+    }
+    fmt::print("cost {:.4f}, planned-trajectory probability {:.4f}, planned reward {:.2f}\n", plan->cost,
+               plan->probability, plan->reward);
+    auto t3 = std::chrono::steady_clock::now();
+    double exact = pl::success_probability(task, *plan);
+    double exact_ms = ms_since(t3);
+    fmt::print("open-loop success probability (exact) {:.4f}\n", exact);
+    fmt::print("search: {} expanded, {} generated, {} evaluated\n", stats.expanded, stats.generated, stats.evaluated);
+
+    double simulate_ms = 0, replan_ms = 0;
+    dpa::Rng rng(seed);
+    if (simulate > 0) {
+      auto t4 = std::chrono::steady_clock::now();
+      auto mc = pl::simulate(task, *plan, simulate, rng);
+      simulate_ms = ms_since(t4);
+      fmt::print("simulated open-loop success {:.4f} +- {:.4f} ({} of {} runs), mean reward {:.2f}\n", mc.success_rate,
+                 mc.standard_error, mc.successes, mc.trials, mc.mean_reward);
+    }
+    if (replan > 0) {
+      auto t5 = std::chrono::steady_clock::now();
+      pl::ReplanConfig config;
+      config.trials = replan;
+      config.budget = budget;
+      auto r = pl::replan_execute(planner, task, config, rng);
+      replan_ms = ms_since(t5);
+      fmt::print("FF-Replan success {:.4f} ({} of {} runs), {:.1f} steps per success, {:.2f} replans per run\n",
+                 r.success_rate, r.successes, r.trials, r.mean_steps, r.mean_replans);
+    }
+    fmt::print("time: parse {:.3f} ms, compile {:.3f} ms, plan {:.3f} ms, exact probability {:.3f} ms", parse_ms,
+               compile_ms, plan_ms, exact_ms);
+    if (simulate > 0) fmt::print(", simulate {:.3f} ms", simulate_ms);
+    if (replan > 0) fmt::print(", replan runs {:.3f} ms", replan_ms);
+    fmt::print("\n");
+  } catch (const dpa::Error& e) {
+    std::fprintf(stderr, "plan: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
