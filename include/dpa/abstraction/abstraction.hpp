@@ -1,0 +1,400 @@
+// The skills-to-symbols pipeline: initiation and transition data -> SymbolicModel (partitions,
+// preconditions, effects, factors, symbols, grounded actions, goal), which gives the PPDDL domain and
+// problem and keeps every grounding so that later stages can test states and map plans to options.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "dpa/abstraction/common.hpp"
+#include "dpa/abstraction/effect.hpp"
+#include "dpa/abstraction/factors.hpp"
+#include "dpa/abstraction/goal.hpp"
+#include "dpa/abstraction/grounding.hpp"
+#include "dpa/abstraction/operators.hpp"
+#include "dpa/abstraction/partition.hpp"
+#include "dpa/abstraction/precondition.hpp"
+#include "dpa/abstraction/symbols.hpp"
+#include "dpa/core/concepts.hpp"
+#include "dpa/core/dataset.hpp"
+#include "dpa/core/error.hpp"
+#include "dpa/core/types.hpp"
+#include "dpa/learn/dbscan.hpp"
+#if __has_include("dpa/learn/feature_selection.hpp")
+#include "dpa/learn/feature_selection.hpp"
+#define DPA_ABSTRACTION_HAVE_SVM 1
+#endif
+#include "dpa/learn/kde.hpp"
+#include "dpa/ppddl/ast.hpp"
+
+namespace dpa::abstraction {
+
+// Every hyperparameter of the pipeline, with the reference's values (skills-to-symbols §12). The
+// policies' own hyperparameters (DBSCAN eps and min_samples, the SVM grids, the KDE bandwidth grid)
+// live in the policies' config aggregates, handed in already configured.
+struct AbstractionConfig {
+  PartitionConfig partition{};
+  PreconditionConfig precondition{};
+  SymbolConfig symbols{};
+  GroundingConfig grounding{};
+  GoalConfig goal{};
+  std::string domain_name = "dpa";
+  // PPDDL names of the options by id; a missing or empty entry becomes "option-<id>". Actions are
+  // named "<option name>-partition-<p>-<k>", k = the action's position in the domain.
+  std::vector<std::string> option_names{};
+  int threads = 0;  // OpenMP threads for the parallel stages; 0 = the OpenMP default
+  // Called after each stage with its name and wall seconds (progress output); may be empty.
+  std::function<void(std::string_view stage, double seconds)> progress{};
+};
+
+// What a build did, for logs and the example's summary.
+struct BuildReport {
+  struct Timings {
+    double partition = 0, precondition = 0, effect = 0, symbols = 0, operators = 0, goal = 0, total = 0;
+  } seconds;
+  PartitionStats partition;
+  SearchStats grounding;  // over all partitions
+  SearchStats goal;
+  std::vector<int> partitions_without_actions;  // indices into partitions()
+  std::vector<int> partitions_with_beam;        // where the product exceeded the cap
+  bool goal_found = false;
+};
+
+template <typename Classifier, typename Density, typename Clusterer>
+  requires ProbabilisticClassifier<Classifier> && DensityEstimator<Density> && dpa::Clusterer<Clusterer>
+class AbstractionType;
+
+template <typename Classifier, typename Density>
+class SymbolicModel {
+public:
+  static constexpr const char* notfailed = "notfailed";
+
+  const std::vector<Partition>& partitions() const { return partitions_; }
+  const Precondition<Classifier>& precondition(std::size_t partition) const { return preconditions_.at(partition); }
+  const std::vector<Effect<Density>>& effects(std::size_t partition) const { return effects_.at(partition); }
+  // The symbols outcome j of a partition asserts (factor order).
+  const std::vector<int>& add_list(std::size_t partition, std::size_t outcome) const {
+    return add_lists_.at(partition).at(outcome);
+  }
+  const FactorSet& factors() const { return factors_; }
+  const Vocabulary<Density>& vocabulary() const { return vocabulary_; }
+  const Symbol<Density>& symbol(int id) const { return vocabulary_[static_cast<std::size_t>(id)]; }
+  std::size_t symbol_count() const { return vocabulary_.size(); }
+  // One start symbol per factor (factor order).
+  const std::vector<int>& start_symbols() const { return start_symbols_; }
+  // The goal conjunction (factor order), or nullopt: no goal-flagged data, or no conjunction
+  // scored the configured minimum.
+  std::optional<std::vector<int>> goal_symbols() const {
+    if (!goal_) return std::nullopt;
+    return goal_->symbols;
+  }
+  const std::optional<Conjunction>& goal() const { return goal_; }
+  const std::vector<GroundedAction>& actions() const { return actions_; }
+  const GroundedAction& action(std::size_t k) const { return actions_.at(k); }
+  OptionId option_of(std::size_t action) const { return actions_.at(action).option; }
+  const BuildReport& report() const { return report_; }
+
+  std::string symbol_name(int id) const {
+    if (id < 0 || static_cast<std::size_t>(id) >= vocabulary_.size()) fail("SymbolicModel: no symbol {}", id);
+    return fmt::format("symbol_{}", id);
+  }
+  std::string option_name(OptionId option) const {
+    if (option >= 0 && static_cast<std::size_t>(option) < option_names_.size() &&
+        !option_names_[static_cast<std::size_t>(option)].empty())
+      return option_names_[static_cast<std::size_t>(option)];
+    return fmt::format("option-{}", option);
+  }
+  std::string action_name(std::size_t k) const {
+    const auto& a = action(k);
+    return fmt::format("{}-partition-{}-{}", option_name(a.option), a.partition_in_option, k);
+  }
+
+  // Whether symbol `id` holds in a low-level state (its grounding distribution, Symbol::holds).
+  template <typename Derived>
+  bool holds(int id, const Eigen::MatrixBase<Derived>& state) const {
+    check_state(state.size());
+    return symbol(id).holds(state);
+  }
+  // The symbols that describe a state: per factor, the most likely symbol among those that hold
+  // (at most one per factor, factor order).
+  template <typename Derived>
+  std::vector<int> symbols_of(const Eigen::MatrixBase<Derived>& state) const {
+    check_state(state.size());
+    std::vector<int> out;
+    for (std::size_t f = 0; f < factors_.size(); ++f) {
+      int best = -1;
+      double best_ld = 0;
+      for (int id : vocabulary_.on_factor(static_cast<int>(f))) {
+        const double ld = symbol(id).log_density(state);
+        if (ld >= symbol(id).log_density_floor() && (best < 0 || ld > best_ld)) {
+          best = id;
+          best_ld = ld;
+        }
+      }
+      if (best >= 0) out.push_back(best);
+    }
+    return out;
+  }
+
+  ppddl::Domain domain() const {
+    ppddl::Domain d;
+    d.name = domain_name_;
+    d.predicates.push_back(notfailed);
+    for (std::size_t s = 0; s < vocabulary_.size(); ++s) d.predicates.push_back(symbol_name(static_cast<int>(s)));
+    for (std::size_t k = 0; k < actions_.size(); ++k) {
+      const auto& g = actions_[k];
+      ppddl::Action a;
+      a.name = action_name(k);
+      a.precondition.push_back({notfailed, true});
+      for (int s : g.precondition) a.precondition.push_back({symbol_name(s), true});
+      for (const auto& o : g.outcomes) {
+        ppddl::Outcome out;
+        out.probability = o.probability;
+        if (o.failure()) {
+          out.del.push_back(notfailed);
+        } else {
+          for (int s : o.add) out.add.push_back(symbol_name(s));
+          for (int s : o.del) out.del.push_back(symbol_name(s));
+          out.reward = o.reward;
+        }
+        a.outcomes.push_back(std::move(out));
+      }
+      d.actions.push_back(std::move(a));
+    }
+    return d;
+  }
+
+  // init = notfailed + init_symbols; goal = notfailed + goal_symbols.
+  ppddl::Problem problem(std::span<const int> init_symbols, std::span<const int> goal_symbols,
+                         std::string name = "p1") const {
+    ppddl::Problem p;
+    p.name = std::move(name);
+    p.domain = domain_name_;
+    p.init.push_back(notfailed);
+    for (int s : init_symbols) p.init.push_back(symbol_name(s));
+    p.goal.push_back({notfailed, true});
+    for (int s : goal_symbols) p.goal.push_back({symbol_name(s), true});
+    return p;
+  }
+  // The task problem: start symbols and the learned goal; throws when no goal was found.
+  ppddl::Problem problem() const {
+    if (!goal_) fail("SymbolicModel::problem: no goal symbols were found (no goal-flagged data, or none scored enough)");
+    return problem(start_symbols_, goal_->symbols);
+  }
+
+private:
+  template <typename C, typename D, typename K>
+    requires ProbabilisticClassifier<C> && DensityEstimator<D> && dpa::Clusterer<K>
+  friend class AbstractionType;
+
+  void check_state(Index size) const {
+    if (size != state_dim_) fail("SymbolicModel: state has dimension {}, the model {}", size, state_dim_);
+  }
+
+  Index state_dim_ = 0;
+  std::string domain_name_;
+  std::vector<std::string> option_names_;
+  std::vector<Partition> partitions_;
+  std::vector<Precondition<Classifier>> preconditions_;
+  std::vector<std::vector<Effect<Density>>> effects_;
+  std::vector<std::vector<std::vector<int>>> add_lists_;
+  FactorSet factors_;
+  Vocabulary<Density> vocabulary_;
+  std::vector<int> start_symbols_;
+  std::optional<Conjunction> goal_;
+  std::vector<GroundedAction> actions_;
+  BuildReport report_;
+};
+
+template <typename Classifier, typename Density, typename Clusterer>
+  requires ProbabilisticClassifier<Classifier> && DensityEstimator<Density> && dpa::Clusterer<Clusterer>
+class AbstractionType {
+public:
+  using Model = SymbolicModel<Classifier, Density>;
+
+  explicit AbstractionType(AbstractionConfig config = {}, Classifier classifier = Classifier{},
+                           Density density = Density{}, Clusterer clusterer = Clusterer{})
+      : config_(std::move(config)),
+        classifier_(std::move(classifier)),
+        density_(std::move(density)),
+        clusterer_(std::move(clusterer)) {}
+
+  const AbstractionConfig& config() const { return config_; }
+
+  // Runs every stage. One draw from `rng` seeds per-task streams (stage, task index), so that the
+  // model, and the PPDDL text, depend on the seed only, never on the thread count.
+  Model build(const InitiationData& initiation, const TransitionData& transitions, Rng& rng) const {
+    Stopwatch total;
+    if (transitions.empty()) fail("Abstraction::build: the transition data is empty");
+    if (initiation.empty()) fail("Abstraction::build: the initiation data is empty");
+    if (initiation.state_dim() != transitions.state_dim())
+      fail("Abstraction::build: initiation states have dimension {}, transition states {}", initiation.state_dim(),
+           transitions.state_dim());
+    const std::uint64_t seed = rng();
+    const int threads = config_.threads;
+    Model m;
+    m.state_dim_ = transitions.state_dim();
+    m.domain_name_ = config_.domain_name;
+    m.option_names_ = config_.option_names;
+    auto& report = m.report_;
+
+    // 1. partitions, options ascending.
+    {
+      Stopwatch w;
+      m.partitions_ = partition_all(transitions, clusterer_, config_.partition, &report.partition, threads);
+      report.seconds.partition = w.seconds();
+      if (config_.progress) config_.progress("partition", report.seconds.partition);
+    }
+    if (m.partitions_.empty())
+      fail("Abstraction::build: no partition: all {} transitions changed no variable", transitions.size());
+    const auto P = static_cast<Index>(m.partitions_.size());
+    // The partitions of each one's option, as [first, last) positions (they are contiguous).
+    std::vector<std::pair<std::size_t, std::size_t>> same_option(m.partitions_.size());
+    for (std::size_t i = 0; i < m.partitions_.size(); ++i) {
+      auto [first, last] = std::pair<std::size_t, std::size_t>{i, i + 1};
+      while (first > 0 && m.partitions_[first - 1].option == m.partitions_[i].option) --first;
+      while (last < m.partitions_.size() && m.partitions_[last].option == m.partitions_[i].option) ++last;
+      same_option[i] = {first, last};
+    }
+
+    // 2. preconditions, and the goal classifier as one more task.
+    std::optional<GoalClassifier<Classifier>> goal_classifier;
+    {
+      Stopwatch w;
+      m.preconditions_.resize(m.partitions_.size());
+      parallel_for(P + 1, threads, [&](Index i) {
+        if (i == P) {
+          Rng r = task_rng(seed, Stage::goal, 0);
+          goal_classifier = learn_goal_classifier(transitions, classifier_, config_.goal, r);
+          return;
+        }
+        const auto k = static_cast<std::size_t>(i);
+        const auto [first, last] = same_option[k];
+        Rng r = task_rng(seed, Stage::precondition, static_cast<std::uint64_t>(i));
+        with_context(m.partitions_[k], "precondition", [&] {
+          m.preconditions_[k] = learn_precondition(
+              transitions, initiation, std::span<const Partition>(m.partitions_).subspan(first, last - first), k - first,
+              classifier_, config_.precondition, r);
+        });
+      });
+      report.seconds.precondition = w.seconds();
+      if (config_.progress) config_.progress("precondition", report.seconds.precondition);
+    }
+
+    // 3. effects.
+    {
+      Stopwatch w;
+      m.effects_.resize(m.partitions_.size());
+      parallel_for(P, threads, [&](Index i) {
+        const auto k = static_cast<std::size_t>(i);
+        Rng r = task_rng(seed, Stage::effect, static_cast<std::uint64_t>(i));
+        with_context(m.partitions_[k], "effect", [&] { m.effects_[k] = learn_effects(transitions, m.partitions_[k], density_, r); });
+      });
+      report.seconds.effect = w.seconds();
+      if (config_.progress) config_.progress("effect", report.seconds.effect);
+    }
+
+    // 4. factors and symbols, in canonical order: start symbols, then (option, partition, outcome,
+    // factor).
+    {
+      Stopwatch w;
+      std::vector<Mask> masks;
+      for (const auto& effects : m.effects_)
+        for (const auto& e : effects) masks.push_back(e.mask);
+      m.factors_ = FactorSet(transitions.state_dim(), masks);
+      CandidateStreams streams(mix64(seed ^ 0x5359'4d42'4f4cULL));
+      Rng fit = task_rng(seed, Stage::symbol, UINT64_MAX);
+      m.start_symbols_ = add_start_symbols(m.vocabulary_, m.factors_, Points(transitions.initial_states()), density_,
+                                           config_.symbols, streams, fit);
+      m.add_lists_.resize(m.partitions_.size());
+      for (std::size_t k = 0; k < m.partitions_.size(); ++k)
+        for (const auto& e : m.effects_[k])
+          m.add_lists_[k].push_back(add_effect_symbols(m.vocabulary_, m.factors_, e, config_.symbols, streams));
+      report.seconds.symbols = w.seconds();
+      if (config_.progress) config_.progress("symbols", report.seconds.symbols);
+    }
+
+    // 5. operators.
+    {
+      Stopwatch w;
+      std::vector<std::vector<GroundedAction>> per(m.partitions_.size());
+      std::vector<SearchStats> stats(m.partitions_.size());
+      const Index context_size = std::max(config_.grounding.prune_context, config_.symbols.samples);
+      parallel_for(P, threads, [&](Index i) {
+        const auto k = static_cast<std::size_t>(i);
+        Rng r = task_rng(seed, Stage::grounding, static_cast<std::uint64_t>(i));
+        with_context(m.partitions_[k], "grounding", [&] {
+          const auto rows = m.partitions_[k].rows();
+          const auto pick = sample_without_replacement(static_cast<Index>(rows.size()), context_size, r);
+          std::vector<Index> picked;
+          for (Index p : pick) picked.push_back(rows[static_cast<std::size_t>(p)]);
+          const Points context = gather(transitions.states(), picked);
+          per[k] = ground_partition(m.partitions_[k], static_cast<int>(k), m.preconditions_[k], m.effects_[k],
+                                    m.add_lists_[k], m.factors_, m.vocabulary_, context, config_.grounding, &stats[k]);
+        });
+      });
+      for (std::size_t k = 0; k < per.size(); ++k) {
+        report.grounding.add(stats[k]);
+        if (stats[k].beam) report.partitions_with_beam.push_back(static_cast<int>(k));
+        if (per[k].empty()) report.partitions_without_actions.push_back(static_cast<int>(k));
+        for (auto& a : per[k]) {
+          a.id = static_cast<int>(m.actions_.size());
+          m.actions_.push_back(std::move(a));
+        }
+      }
+      report.seconds.operators = w.seconds();
+      if (config_.progress) config_.progress("operators", report.seconds.operators);
+    }
+
+    // 6. goal symbols.
+    {
+      Stopwatch w;
+      if (goal_classifier)
+        m.goal_ = find_goal_symbols(*goal_classifier, m.factors_, m.vocabulary_, config_.goal, config_.grounding, &report.goal);
+      report.goal_found = m.goal_.has_value();
+      report.seconds.goal = w.seconds();
+      if (config_.progress) config_.progress("goal", report.seconds.goal);
+    }
+    report.seconds.total = total.seconds();
+    return m;
+  }
+
+private:
+  // Prefixes a stage's error with the option and partition it was working on.
+  template <typename Body>
+  static void with_context(const Partition& p, const char* stage, Body&& body) {
+    try {
+      body();
+    } catch (const Error& e) {
+      throw Error(fmt::format("Abstraction::build ({}, option {} partition {}): {}", stage, p.option, p.index, e.what()));
+    }
+  }
+
+  AbstractionConfig config_;
+  Classifier classifier_;
+  Density density_;
+  Clusterer clusterer_;
+};
+
+#ifdef DPA_ABSTRACTION_HAVE_SVM
+using Abstraction = AbstractionType<learn::PreconditionSvm, learn::GaussianKde, learn::Dbscan>;
+#endif
+
+}  // namespace dpa::abstraction
+
+namespace dpa {
+#ifdef DPA_ABSTRACTION_HAVE_SVM
+using abstraction::Abstraction;
+#endif
+using abstraction::AbstractionConfig;
+using abstraction::AbstractionType;
+using abstraction::SymbolicModel;
+}  // namespace dpa

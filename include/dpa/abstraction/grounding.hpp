@@ -1,0 +1,202 @@
+// Bounded search for the symbol conjunctions a classifier accepts (skills-to-symbols §8.1, with the
+// bounds of §13.9): used to ground operator preconditions and to find goal symbols. Candidates per
+// factor are pruned first, the remaining Cartesian product is scored in batched classifier calls,
+// and a beam search over factors replaces the product when it exceeds a cap.
+//
+// The bound: at most F * C pruning evaluations of `prune_context` points (F factors, C candidates
+// per factor), then either the full product (<= max_combinations conjunctions) or, above the cap,
+// F rounds of at most beam_width * C partial conjunctions each; every conjunction costs `samples`
+// classifier evaluations. Like the reference (and JAIR), samples of different factors are combined
+// as if independent (§13.14).
+#pragma once
+
+#include <algorithm>
+#include <numeric>
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "dpa/abstraction/common.hpp"
+#include "dpa/abstraction/factors.hpp"
+#include "dpa/abstraction/symbols.hpp"
+#include "dpa/core/error.hpp"
+#include "dpa/core/types.hpp"
+
+namespace dpa::abstraction {
+
+struct GroundingConfig {
+  double low_threshold = 0.1;    // a conjunction scoring above this becomes an action
+  double high_threshold = 0.95;  // below this, the action gets a failure outcome of 1 - score
+  // A candidate symbol is dropped when no pairing of its samples with the partition's own positive
+  // start states (on the other factors) scores at least this (low_threshold / 2, §13.9b).
+  double prune_threshold = 0.05;
+  Index prune_context = 256;      // positive start states used for pruning and as filler
+  Index max_combinations = 4096;  // above this product, beam search over factors
+  Index beam_width = 64;
+  Index batch = 64;  // conjunctions per classifier call
+};
+
+struct Conjunction {
+  std::vector<int> symbols;  // one symbol id per factor searched, in factor order
+  double score = 0;          // mean classifier probability over the assembled samples
+};
+
+struct SearchStats {
+  Index candidates = 0;  // candidate symbols before pruning
+  Index pruned = 0;
+  Index scored = 0;  // conjunctions (full or partial) scored
+  bool beam = false;  // the product exceeded the cap
+  void add(const SearchStats& o) {
+    candidates += o.candidates;
+    pruned += o.pruned;
+    scored += o.scored;
+    beam = beam || o.beam;
+  }
+};
+
+namespace detail {
+
+// Writes symbol `s`'s samples into rows of its factor of the columns [offset, offset + n).
+template <typename Density>
+void put_samples(Points& X, Index offset, Index n, const Symbol<Density>& s) {
+  const auto& vars = s.variables();
+  const Index ns = s.samples().cols();
+  for (Index i = 0; i < n; ++i)
+    for (std::size_t v = 0; v < vars.size(); ++v) X(vars[v], offset + i) = s.samples()(static_cast<Index>(v), i % ns);
+}
+
+inline void put_context(Points& X, Index offset, Index n, const Points& context) {
+  for (Index i = 0; i < n; ++i) X.col(offset + i) = context.col(i % context.cols());
+}
+
+// Scores assignments (each: symbol ids per factor slot, -1 = take the context's values) in batches.
+template <typename Density, typename Scorer>
+std::vector<double> score_assignments(const std::vector<std::vector<int>>& assignments, const Vocabulary<Density>& vocabulary,
+                                      const Points& context, Index n, Index batch, const Scorer& scorer) {
+  std::vector<double> out(assignments.size());
+  const std::size_t step = static_cast<std::size_t>(std::max<Index>(batch, 1));
+  for (std::size_t start = 0; start < assignments.size(); start += step) {
+    const std::size_t end = std::min(assignments.size(), start + step);
+    Points X(context.rows(), static_cast<Index>(end - start) * n);
+    for (std::size_t a = start; a < end; ++a) {
+      const Index offset = static_cast<Index>(a - start) * n;
+      put_context(X, offset, n, context);
+      for (int id : assignments[a])
+        if (id >= 0) put_samples(X, offset, n, vocabulary[static_cast<std::size_t>(id)]);
+    }
+    const Eigen::VectorXd p = scorer(X);
+    if (p.size() != X.cols()) fail("grounding: the classifier returned {} probabilities for {} points", p.size(), X.cols());
+    for (std::size_t a = start; a < end; ++a) out[a] = p.segment(static_cast<Index>(a - start) * n, n).mean();
+  }
+  return out;
+}
+
+}  // namespace detail
+
+// The conjunctions over `factor_ids` (one symbol per factor, candidates = the symbols on that
+// factor) whose score exceeds `accept`, in enumeration order (factor order, then symbol id).
+// `context`: real full-dimensional states (the positives the classifier was trained on); they
+// supply the variables no searched factor covers, which the classifier does not read, so nothing
+// is zero-filled. `scorer(points) -> Eigen::VectorXd` gives one probability per column.
+template <typename Density, typename Scorer>
+std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const int> factor_ids, const FactorSet& factors,
+                                           const Vocabulary<Density>& vocabulary, const Points& context, double accept,
+                                           const GroundingConfig& config, SearchStats* stats_out = nullptr) {
+  (void)factors;
+  if (context.cols() == 0) fail("find_conjunctions: no context states");
+  SearchStats stats;
+  std::vector<Conjunction> out;
+  const std::size_t F = factor_ids.size();
+  if (F == 0) {
+    // Nothing to choose: the classifier reads no searched variable; score the context itself.
+    const Eigen::VectorXd p = scorer(context);
+    if (p.mean() > accept) out.push_back(Conjunction{{}, p.mean()});
+    if (stats_out) stats_out->add(stats);
+    return out;
+  }
+  Index n = -1;  // samples per conjunction
+  for (const auto& s : vocabulary.symbols()) n = n < 0 ? s.samples().cols() : std::min(n, s.samples().cols());
+  if (n <= 0) {
+    if (stats_out) stats_out->add(stats);
+    return out;
+  }
+  const Points prune_context = context.leftCols(std::min(context.cols(), std::max<Index>(config.prune_context, 1)));
+
+  // (b) pruning: a candidate survives if some pairing with a positive start state scores enough.
+  std::vector<std::vector<int>> cand(F);
+  for (std::size_t k = 0; k < F; ++k) {
+    const auto all = vocabulary.on_factor(factor_ids[k]);
+    stats.candidates += static_cast<Index>(all.size());
+    if (all.empty()) continue;
+    const Index m = prune_context.cols();
+    Points X(context.rows(), static_cast<Index>(all.size()) * m);
+    for (std::size_t c = 0; c < all.size(); ++c) {
+      const Index offset = static_cast<Index>(c) * m;
+      detail::put_context(X, offset, m, prune_context);
+      detail::put_samples(X, offset, m, vocabulary[static_cast<std::size_t>(all[c])]);
+    }
+    const Eigen::VectorXd p = scorer(X);
+    if (p.size() != X.cols()) fail("grounding: the classifier returned {} probabilities for {} points", p.size(), X.cols());
+    for (std::size_t c = 0; c < all.size(); ++c) {
+      if (p.segment(static_cast<Index>(c) * m, m).maxCoeff() >= config.prune_threshold)
+        cand[k].push_back(all[c]);
+      else
+        ++stats.pruned;
+    }
+  }
+  for (const auto& c : cand)
+    if (c.empty()) {
+      if (stats_out) stats_out->add(stats);
+      return out;
+    }
+
+  double product = 1;
+  for (const auto& c : cand) product *= static_cast<double>(c.size());
+  std::vector<std::vector<int>> full;
+  if (product <= static_cast<double>(config.max_combinations)) {
+    std::vector<std::size_t> at(F, 0);
+    while (true) {
+      std::vector<int> a(F);
+      for (std::size_t k = 0; k < F; ++k) a[k] = cand[k][at[k]];
+      full.push_back(std::move(a));
+      std::size_t k = F;
+      while (k > 0 && ++at[k - 1] == cand[k - 1].size()) at[--k] = 0;
+      if (k == 0) break;
+    }
+  } else {
+    // (c) beam over factors: partial conjunctions are scored with the context on open factors.
+    stats.beam = true;
+    std::vector<std::vector<int>> beam{std::vector<int>(F, -1)};
+    for (std::size_t k = 0; k < F; ++k) {
+      std::vector<std::vector<int>> next;
+      for (const auto& b : beam)
+        for (int id : cand[k]) {
+          next.push_back(b);
+          next.back()[k] = id;
+        }
+      if (k + 1 < F && static_cast<Index>(next.size()) > config.beam_width) {
+        const auto scores = detail::score_assignments(next, vocabulary, context, n, config.batch, scorer);
+        stats.scored += static_cast<Index>(next.size());
+        std::vector<std::size_t> order(next.size());
+        std::iota(order.begin(), order.end(), 0);
+        std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return scores[a] > scores[b]; });
+        order.resize(static_cast<std::size_t>(std::max<Index>(config.beam_width, 1)));
+        std::sort(order.begin(), order.end());  // back to enumeration order
+        std::vector<std::vector<int>> kept;
+        for (auto i : order) kept.push_back(std::move(next[i]));
+        next = std::move(kept);
+      }
+      beam = std::move(next);
+    }
+    full = std::move(beam);
+  }
+  const auto scores = detail::score_assignments(full, vocabulary, context, n, config.batch, scorer);
+  stats.scored += static_cast<Index>(full.size());
+  for (std::size_t i = 0; i < full.size(); ++i)
+    if (scores[i] > accept) out.push_back(Conjunction{std::move(full[i]), scores[i]});
+  if (stats_out) stats_out->add(stats);
+  return out;
+}
+
+}  // namespace dpa::abstraction

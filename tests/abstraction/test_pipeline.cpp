@@ -1,0 +1,172 @@
+// The whole pipeline on the synthetic corridor with policies chosen in the test (a k-NN classifier
+// that reads every variable), its exact expected domain, and the bad inputs of the issue.
+#include <dpa/abstraction/abstraction.hpp>
+
+#include <algorithm>
+#include <set>
+
+#include <catch2/catch.hpp>
+
+#include <dpa/learn/dbscan.hpp>
+#include <dpa/learn/kde.hpp>
+#include <dpa/ppddl/writer.hpp>
+
+#include "corridor.hpp"
+
+using dpa::State;
+using KnnAbstraction = dpa::AbstractionType<dpa::test::KnnClassifier, dpa::learn::GaussianKde, dpa::learn::Dbscan>;
+
+namespace {
+
+struct CorridorModel {
+  dpa::TransitionData td;
+  dpa::InitiationData id;
+  KnnAbstraction::Model model;
+};
+
+const CorridorModel& corridor_model() {
+  static const CorridorModel built = [] {
+    CorridorModel c;
+    dpa::test::Corridor::generate(c.td, c.id, 200, 20, 11);
+    dpa::Rng rng(5);
+    dpa::AbstractionConfig config;
+    config.option_names = {"right", "toggle"};
+    config.domain_name = "Corridor";
+    c.model = KnnAbstraction(config).build(c.id, c.td, rng);
+    return c;
+  }();
+  return built;
+}
+
+// The symbol of a model on factor f whose samples centre on `value` (the corridor's values are exact).
+template <typename Model>
+int symbol_at(const Model& m, int factor, double value) {
+  for (std::size_t s = 0; s < m.symbol_count(); ++s)
+    if (m.symbol(static_cast<int>(s)).factor() == factor && std::abs(m.symbol(static_cast<int>(s)).mean()(0) - value) < 0.01)
+      return static_cast<int>(s);
+  return -1;
+}
+
+}  // namespace
+
+TEST_CASE("pipeline: the corridor gives its exact domain", "[abstraction][pipeline]") {
+  const auto& c = corridor_model();
+  const auto& m = c.model;
+  REQUIRE(m.partitions().size() == 4);
+  REQUIRE(m.factors().size() == 2);
+  CHECK(m.factors()[0] == dpa::Mask{0});
+  CHECK(m.factors()[1] == dpa::Mask{1});
+  // x at 0.1 (start), 0.5, 0.9; door closed (start), open.
+  REQUIRE(m.symbol_count() == 5);
+  const int x0 = symbol_at(m, 0, 0.1), x1 = symbol_at(m, 0, 0.5), x2 = symbol_at(m, 0, 0.9);
+  const int closed = symbol_at(m, 1, 0.0), open = symbol_at(m, 1, 1.0);
+  REQUIRE(std::set<int>{x0, x1, x2, closed, open}.size() == 5);
+  REQUIRE(x0 >= 0);
+  REQUIRE(x1 >= 0);
+  REQUIRE(x2 >= 0);
+  REQUIRE(closed >= 0);
+  REQUIRE(open >= 0);
+  CHECK(m.start_symbols() == std::vector<int>{x0, closed});
+
+  // The k-NN classifier reads both variables, so "right" from cell 0 is grounded once per door state.
+  struct Expected {
+    std::string option;
+    std::vector<int> pre, add, del;
+  };
+  const std::vector<Expected> expected{
+      {"right", {x0, closed}, {x1}, {x0}},
+      {"right", {x0, open}, {x1}, {x0}},
+      {"right", {x1, open}, {x2}, {x1}},
+      {"toggle", {x0, closed}, {open}, {closed}},
+      {"toggle", {x0, open}, {closed}, {open}},
+  };
+  REQUIRE(m.actions().size() == expected.size());
+  std::vector<bool> seen(expected.size(), false);
+  for (std::size_t k = 0; k < m.actions().size(); ++k) {
+    const auto& a = m.action(k);
+    REQUIRE(a.outcomes.size() == 1);  // the k-NN scores 1 on every valid conjunction
+    const auto& o = a.outcomes[0];
+    CHECK_FALSE(o.failure());
+    for (std::size_t e = 0; e < expected.size(); ++e)
+      if (m.option_name(a.option) == expected[e].option && a.precondition == expected[e].pre && o.add == expected[e].add &&
+          o.del == expected[e].del)
+        seen[e] = true;
+    CHECK(*o.reward == Approx(a.option == 0 ? -1.0 : -2.0));
+  }
+  for (std::size_t e = 0; e < expected.size(); ++e) CHECK(seen[e]);
+
+  // The goal (reaching cell 2) is x at 0.9 with the door open.
+  REQUIRE(m.goal_symbols().has_value());
+  CHECK(*m.goal_symbols() == std::vector<int>{x2, open});
+
+  // Groundings: states hold their symbols.
+  CHECK(m.holds(x0, State{{0.1, 0.0}}));
+  CHECK_FALSE(m.holds(x0, State{{0.5, 0.0}}));
+  CHECK(m.symbols_of(State{{0.9, 1.0}}) == std::vector<int>{x2, open});
+  CHECK_THROWS_AS(m.holds(x0, State{{0.1}}), dpa::Error);
+
+  // The text: names, notfailed, and a problem from the start and goal symbols.
+  const auto text = dpa::ppddl::to_text(m.domain());
+  CHECK_THAT(text, Catch::Contains("(:action right-partition-0-0"));
+  CHECK_THAT(text, Catch::Contains("(:action toggle-partition-1-4"));
+  const auto problem = dpa::ppddl::to_text(m.problem());
+  CHECK_THAT(problem, Catch::Contains(fmt::format("(and (notfailed) (symbol_{}) (symbol_{}))", x2, open)));
+}
+
+TEST_CASE("pipeline: the same seed gives the same text with 1 and 2 threads", "[abstraction][pipeline]") {
+  const auto& c = corridor_model();
+  dpa::AbstractionConfig config;
+  config.option_names = {"right", "toggle"};
+  config.domain_name = "Corridor";
+  config.threads = 1;
+  dpa::Rng r1(5), r2(5);
+  auto one = KnnAbstraction(config).build(c.id, c.td, r1);
+  config.threads = 2;
+  auto two = KnnAbstraction(config).build(c.id, c.td, r2);
+  CHECK(dpa::ppddl::to_text(one.domain()) == dpa::ppddl::to_text(two.domain()));
+  CHECK(dpa::ppddl::to_text(one.domain()) == dpa::ppddl::to_text(c.model.domain()));
+}
+
+TEST_CASE("pipeline: bad inputs are errors that say what is wrong", "[abstraction][pipeline]") {
+  const auto& c = corridor_model();
+  KnnAbstraction abstraction;
+  dpa::Rng rng(1);
+  SECTION("empty transition data") {
+    CHECK_THROWS_WITH(abstraction.build(c.id, dpa::TransitionData(2), rng), Catch::Contains("transition data is empty"));
+  }
+  SECTION("empty initiation data") {
+    CHECK_THROWS_WITH(abstraction.build(dpa::InitiationData(2), c.td, rng), Catch::Contains("initiation data is empty"));
+  }
+  SECTION("state dimension mismatch") {
+    dpa::InitiationData id3(3);
+    id3.append(State{{0.1, 0.0, 0.0}}, 0, true);
+    CHECK_THROWS_WITH(abstraction.build(id3, c.td, rng), Catch::Contains("dimension 3"));
+  }
+  SECTION("every mask empty") {
+    dpa::TransitionData still(2);
+    for (int i = 0; i < 10; ++i) still.append(0, State{{0.1, 0.0}}, State{{0.1, 0.0}}, -1);
+    CHECK_THROWS_WITH(abstraction.build(c.id, still, rng), Catch::Contains("changed no variable"));
+  }
+  SECTION("an option with no transitions is skipped: no partition, no action") {
+    dpa::InitiationData id = c.id;
+    id.append(State{{0.1, 0.0}}, 7, false);
+    auto m = abstraction.build(id, c.td, rng);
+    for (const auto& p : m.partitions()) CHECK(p.option != 7);
+  }
+  SECTION("a single-class precondition problem: an option never infeasible has the precondition 'always'") {
+    dpa::TransitionData td(1);
+    dpa::InitiationData id(1);
+    td.begin_episode(0, State{{0.1}});
+    for (int i = 0; i < 20; ++i) {
+      td.append(0, State{{0.1}}, State{{0.5}}, -1, 0);
+      id.append(State{{0.1}}, 0, true);
+    }
+    auto m = abstraction.build(id, td, rng);
+    REQUIRE(m.partitions().size() == 1);
+    CHECK(m.precondition(0).is_always());
+    REQUIRE(m.actions().size() == 1);
+    CHECK(m.action(0).precondition.empty());
+    CHECK_FALSE(m.goal_symbols().has_value());  // no goal-flagged row: a typed "no goal"
+    CHECK_THROWS_WITH(m.problem(), Catch::Contains("no goal"));
+  }
+}
