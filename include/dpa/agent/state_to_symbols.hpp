@@ -1,0 +1,173 @@
+// Translating a low-level state into symbols (discover-plan-act.md §7): a classifier learns "near
+// the target" against the rest of the visited states, and the best-scoring conjunction of symbols on
+// the factors it reads becomes the goal of P_target (or, over every factor, a problem's init).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "dpa/abstraction/abstraction.hpp"
+#include "dpa/abstraction/grounding.hpp"
+#include "dpa/abstraction/precondition.hpp"
+#include "dpa/core/concepts.hpp"
+#include "dpa/core/dataset.hpp"
+#include "dpa/core/error.hpp"
+#include "dpa/core/types.hpp"
+
+namespace dpa::agent {
+
+// Which factors the conjunction must cover. A goal only needs the factors the classifier reads (a
+// subset that leaves one of them out scores ~0); an init needs every factor, since a factor left
+// without a symbol makes every precondition on it false.
+enum class SymbolScope { classifier_factors, all_factors };
+
+struct StateToSymbolsConfig {
+  // Positives = visited states within epsilon (Euclidean, on the normalised states) of the target.
+  // 0.1 by experiment on the built-in domains (see the issue's note): a lever's angle varies by up to
+  // 0.15 within one logical position and the player's resting x by a few pixels, so 0.05 splits one
+  // place into several and leaves too few positives, while 0.2 merges neighbouring ladders (the
+  // ladders of the built-in maps are 0.25 apart in x).
+  double epsilon = 0.1;
+  // Grow epsilon by `growth` until this many positives (a rarely visited target), up to max_epsilon.
+  Index min_positives = 20;
+  double growth = 1.5;
+  double max_epsilon = 0.5;
+  // Training-set cap (positives kept when they are the minority). The target classifier is refit
+  // for every attempt (up to 21 per cycle), so it gets a smaller cap than a precondition's 10,000;
+  // 2,000 keeps every positive of an epsilon-ball and a dense sample of the rest.
+  Index max_samples = 2000;
+  // The best conjunction must score at least this, else "no target" (the loop then tries again).
+  double min_score = 0.1;
+  // Bounds of the conjunction search: the same pruning, product cap and beam as operator grounding.
+  // m, the samples per candidate, is the symbols' own fixed sample count (SymbolConfig::samples,
+  // 100 by default): scores then come from the same samples the grounding used.
+  abstraction::GroundingConfig search{};
+};
+
+// The result of one translation.
+struct Translation {
+  std::vector<int> symbols;  // symbol ids, factor order
+  double score = 0;          // mean classifier probability of the assembled samples
+  double epsilon = 0;        // the radius that gave enough positives
+  Index positives = 0, negatives = 0;  // training set after the cap
+  Mask classifier_mask;      // the variables the classifier reads
+  std::vector<int> factors;  // the factors searched
+  abstraction::SearchStats search;
+};
+
+namespace detail {
+
+// The visited states: start and end states of every transition, exact duplicates dropped (a
+// state the agent stood in a thousand times would otherwise fill the training set).
+inline Points visited_states(const TransitionData& t) {
+  const Index n = t.size(), dim = t.state_dim();
+  std::vector<Index> order(static_cast<std::size_t>(2 * n));
+  for (Index i = 0; i < 2 * n; ++i) order[static_cast<std::size_t>(i)] = i;
+  auto col = [&](Index i) { return i < n ? t.state(i) : t.next_state(i - n); };
+  auto less = [&](Index a, Index b) {
+    const auto ca = col(a), cb = col(b);
+    for (Index v = 0; v < dim; ++v)
+      if (ca(v) != cb(v)) return ca(v) < cb(v);
+    return a < b;
+  };
+  std::sort(order.begin(), order.end(), less);
+  std::vector<Index> keep;
+  for (std::size_t k = 0; k < order.size(); ++k)
+    if (k == 0 || col(order[k]) != col(order[k - 1])) keep.push_back(order[k]);
+  std::sort(keep.begin(), keep.end());  // back to row order: deterministic, independent of values
+  Points out(dim, static_cast<Index>(keep.size()));
+  for (std::size_t k = 0; k < keep.size(); ++k) out.col(static_cast<Index>(k)) = col(keep[k]);
+  return out;
+}
+
+}  // namespace detail
+
+template <typename Classifier>
+  requires ProbabilisticClassifier<Classifier>
+class StateToSymbolsType {
+public:
+  explicit StateToSymbolsType(StateToSymbolsConfig config = {}, Classifier prototype = Classifier{})
+      : config_(config), prototype_(std::move(prototype)) {
+    if (!(config_.epsilon > 0)) fail("StateToSymbols: epsilon {} must be > 0", config_.epsilon);
+    if (!(config_.growth > 1)) fail("StateToSymbols: growth {} must be > 1", config_.growth);
+    if (config_.min_positives < 1) fail("StateToSymbols: min_positives {} must be >= 1", config_.min_positives);
+    if (config_.max_samples < 0) fail("StateToSymbols: max_samples {} must be >= 0", config_.max_samples);
+  }
+  const StateToSymbolsConfig& config() const { return config_; }
+
+  // The conjunction that best covers `target`, or nullopt: no conjunction scored min_score, or the
+  // visited states cannot be split (all within the largest epsilon of the target). `visited`: the
+  // states to learn from (detail::visited_states of the transitions, computed once per cycle).
+  template <typename Model, typename Derived>
+  std::optional<Translation> translate(const Eigen::MatrixBase<Derived>& target, const Model& model, const Points& visited,
+                                       Rng& rng, SymbolScope scope = SymbolScope::classifier_factors) const {
+    if (target.size() != visited.rows())
+      fail("StateToSymbols: target has dimension {}, the visited states {}", target.size(), visited.rows());
+    if (!target.allFinite()) fail("StateToSymbols: the target state holds a NaN or infinite value");
+    if (visited.cols() == 0) fail("StateToSymbols: no visited states");
+    Translation out;
+    // 1. positives: the epsilon-ball, grown until it holds min_positives states.
+    const Eigen::VectorXd d2 = (visited.colwise() - target.template cast<Scalar>()).colwise().squaredNorm().transpose();
+    double eps = config_.epsilon;
+    auto count_within = [&](double e) { return (d2.array() <= e * e).count(); };
+    while (count_within(eps) < config_.min_positives && eps * config_.growth <= config_.max_epsilon) eps *= config_.growth;
+    out.epsilon = eps;
+    const PointsView all = PointsView(visited, 0, 0, visited.rows(), visited.cols());
+    std::vector<abstraction::SampleSource> pos, neg;
+    std::vector<Index> pos_cols;
+    for (Index c = 0; c < visited.cols(); ++c) {
+      if (d2(c) <= eps * eps) {
+        pos.push_back({&all, c});
+        pos_cols.push_back(c);
+      } else {
+        neg.push_back({&all, c});
+      }
+    }
+    if (pos.empty() || neg.empty()) return std::nullopt;  // nothing to tell apart
+    // 2. the classifier "near the target".
+    abstraction::PreconditionConfig sampling;
+    sampling.max_samples = config_.max_samples;
+    abstraction::TrainingSet t = abstraction::make_training_set(pos, neg, sampling, rng);
+    out.positives = t.positives;
+    out.negatives = t.negatives;
+    Classifier c = prototype_;
+    c.fit(t.X, t.y, rng);
+    out.classifier_mask = abstraction::classifier_mask(c, visited.rows());
+    // 3. candidates: symbols on the factors the classifier reads (or on all factors).
+    const auto& factors = model.factors();
+    if (scope == SymbolScope::all_factors) {
+      for (std::size_t f = 0; f < factors.size(); ++f) out.factors.push_back(static_cast<int>(f));
+    } else {
+      out.factors = factors.touching(out.classifier_mask);
+    }
+    // 4. the bounded subset search, scored on the ball's real states for the unsearched variables.
+    const Points context = abstraction::gather(visited, pos_cols);
+    auto scorer = [&](const Points& X) { return Eigen::VectorXd(c.probabilities(X)); };
+    auto found = abstraction::find_conjunctions(scorer, out.factors, factors, model.vocabulary(), context,
+                                                config_.min_score - 1e-12, config_.search, &out.search);
+    if (found.empty()) return std::nullopt;
+    auto best = std::max_element(found.begin(), found.end(),
+                                 [](const auto& a, const auto& b) { return a.score < b.score; });  // ties: first
+    out.symbols = best->symbols;
+    out.score = best->score;
+    return out;
+  }
+
+  // Convenience: learns from the transitions' visited states.
+  template <typename Model, typename Derived>
+  std::optional<Translation> translate(const Eigen::MatrixBase<Derived>& target, const Model& model,
+                                       const TransitionData& transitions, Rng& rng,
+                                       SymbolScope scope = SymbolScope::classifier_factors) const {
+    return translate(target, model, detail::visited_states(transitions), rng, scope);
+  }
+
+private:
+  StateToSymbolsConfig config_;
+  Classifier prototype_;
+};
+
+}  // namespace dpa::agent

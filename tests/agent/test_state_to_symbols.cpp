@@ -1,0 +1,101 @@
+// State to symbols on the abstraction tests' corridor (exact cell values, so the right answer is
+// known): a target's symbols hold in the target, an init translation over all factors gives the
+// start symbols, and the bounds and errors behave.
+#include <dpa/agent/state_to_symbols.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <dpa/learn/dbscan.hpp>
+#include <dpa/learn/kde.hpp>
+
+#include "abstraction/corridor.hpp"
+
+using dpa::State;
+using KnnAbstraction = dpa::AbstractionType<dpa::test::KnnClassifier, dpa::learn::GaussianKde, dpa::learn::Dbscan>;
+using Translator = dpa::agent::StateToSymbolsType<dpa::test::KnnClassifier>;
+
+namespace {
+
+struct World {
+  dpa::TransitionData td;
+  dpa::InitiationData id;
+  KnnAbstraction::Model model;
+};
+
+const World& world() {
+  static const World built = [] {
+    World w;
+    dpa::test::Corridor::generate(w.td, w.id, 200, 20, 11);
+    dpa::Rng rng(5);
+    w.model = KnnAbstraction().build(w.id, w.td, rng);
+    return w;
+  }();
+  return built;
+}
+
+// The nearest neighbour decides: exact corridor states score 1 or 0.
+dpa::test::KnnClassifier knn1() {
+  dpa::test::KnnClassifier k;
+  k.k = 1;
+  return k;
+}
+
+}  // namespace
+
+TEST_CASE("Visited states are the transitions' start and end states without duplicates", "[state_to_symbols]") {
+  const auto v = dpa::agent::detail::visited_states(world().td);
+  // the corridor has five distinct states: (0.1|0.5|0.9, closed|open) minus (0.9, closed)
+  CHECK(v.cols() == 5);
+  CHECK(v.rows() == 2);
+}
+
+TEST_CASE("A target's symbols hold in the target and nowhere else that was visited", "[state_to_symbols]") {
+  const auto& w = world();
+  Translator translate({}, knn1());
+  const auto visited = dpa::agent::detail::visited_states(w.td);
+  for (const State& target : {State{{0.5, 1.0}}, State{{0.9, 1.0}}, State{{0.5, 0.0}}}) {
+    dpa::Rng rng(3);
+    auto t = translate.translate(target, w.model, visited, rng);
+    REQUIRE(t);
+    CHECK(t->score > 0.9);
+    CHECK(t->epsilon > 0.1);  // one distinct state per ball: epsilon grew towards max_epsilon
+    CHECK(t->positives >= 1);
+    REQUIRE(t->symbols.size() == 2);  // k-NN reads both variables: one symbol per factor
+    for (int s : t->symbols) CHECK(w.model.holds(s, target));
+    // the conjunction holds in no other visited state
+    for (dpa::Index c = 0; c < visited.cols(); ++c) {
+      if (visited.col(c) == target) continue;
+      bool all = true;
+      for (int s : t->symbols) all = all && w.model.holds(s, visited.col(c));
+      CHECK_FALSE(all);
+    }
+  }
+}
+
+TEST_CASE("The reset state translated over all factors gives the start symbols", "[state_to_symbols]") {
+  const auto& w = world();
+  Translator translate({}, knn1());
+  dpa::Rng rng(9);
+  auto t = translate.translate(State{{0.1, 0.0}}, w.model, w.td, rng, dpa::agent::SymbolScope::all_factors);
+  REQUIRE(t);
+  CHECK(t->factors.size() == w.model.factors().size());
+  CHECK(t->symbols == w.model.start_symbols());
+  for (int s : t->symbols) CHECK(w.model.holds(s, State{{0.1, 0.0}}));
+}
+
+TEST_CASE("Translation is reproducible, refuses bad input and says when nothing fits", "[state_to_symbols]") {
+  const auto& w = world();
+  Translator translate({}, knn1());
+  dpa::Rng a(1), b(1);
+  CHECK(translate.translate(State{{0.5, 1.0}}, w.model, w.td, a)->symbols ==
+        translate.translate(State{{0.5, 1.0}}, w.model, w.td, b)->symbols);
+  CHECK_THROWS_WITH(translate.translate(State{{0.5}}, w.model, w.td, a), Catch::Contains("dimension 1"));
+  CHECK_THROWS_WITH(translate.translate(State{{0.5, NAN}}, w.model, w.td, a), Catch::Contains("NaN"));
+  CHECK_THROWS_WITH(Translator({.epsilon = 0}), Catch::Contains("epsilon"));
+  // a ball that holds every visited state leaves nothing to learn against
+  Translator everything({.epsilon = 5, .max_epsilon = 5}, knn1());
+  CHECK_FALSE(everything.translate(State{{0.5, 1.0}}, w.model, w.td, a));
+  // an unreachable score threshold gives "no target"
+  Translator strict({.min_score = 1.5}, knn1());
+  CHECK_FALSE(strict.translate(State{{0.5, 1.0}}, w.model, w.td, a));
+}
