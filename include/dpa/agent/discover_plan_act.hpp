@@ -1,0 +1,398 @@
+// The Discover-Plan-Act loop (Algorithm 1 of Sartor et al.; discover-plan-act.md §2): each cycle
+// discovers options and collects data after replaying the exploration plan ω^EX, rebuilds the
+// symbolic model on all data, plans ω^EX to a target from the goal selector, and scores the model by
+// planning ω^g to the task goal and executing it in the environment. The only place that knows the order.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "dpa/abstraction/abstraction.hpp"
+#include "dpa/agent/goal_selector.hpp"
+#include "dpa/agent/state_to_symbols.hpp"
+#include "dpa/core/concepts.hpp"
+#include "dpa/core/dataset.hpp"
+#include "dpa/core/error.hpp"
+#include "dpa/core/types.hpp"
+#include "dpa/options/discovery.hpp"
+#include "dpa/options/explore.hpp"
+#include "dpa/options/option.hpp"
+#include "dpa/planning/search.hpp"
+#include "dpa/planning/simulate.hpp"
+#include "dpa/planning/task.hpp"
+#include "dpa/ppddl/ast.hpp"
+
+namespace dpa::agent {
+
+struct DiscoverPlanActConfig {
+  options::DiscoveryConfig discovery{};  // d_eps = 1, d_steps = 200 selections (Table 2)
+  options::CollectConfig collect{};      // dpa_eps = 4; dpa_steps per domain (150 = domain 3)
+  // Planner calls per cycle for ω^EX: the first target plus the published driver's 20 retries.
+  int target_attempts = 21;
+  planning::SearchBudget target_budget{200'000, 2.0};
+  planning::SearchBudget task_budget{500'000, 10.0};
+  // The score: ω^g executed open-loop `check_runs` times from a plain reset (the driver: any of 20).
+  int check_runs = 20;
+  // Closed-loop check: execute ω^g, and replan from the observed symbols whenever the next
+  // action's precondition does not hold in them (or the plan ran out); 0 runs switches it off.
+  int replan_runs = 20;
+  int max_replans = 20;  // per run
+  StateToSymbolsConfig translation{};
+  // Experience::initial_state for the goal selector; empty = the mean recorded reset state.
+  std::optional<State> selector_origin{};
+};
+
+// Everything one cycle did, for logs, the results CSV and the example's pictures.
+struct CycleReport {
+  int cycle = 0;
+  // options and data (after this cycle)
+  std::size_t options = 0, new_options = 0;
+  Index transitions = 0, initiation = 0, new_transitions = 0;
+  // the model
+  bool model_built = false;
+  std::string model_error;  // why the model could not be built (too little data in early cycles)
+  std::size_t partitions = 0, symbols = 0, actions = 0, factors = 0;
+  // the target and ω^EX (for the next cycle)
+  int target_attempts = 0;  // goal-selector calls made
+  std::optional<State> target{};
+  std::vector<int> target_symbols;
+  double target_score = 0;
+  std::vector<OptionId> exploration_plan;
+  std::vector<std::string> exploration_plan_names;
+  // the task: ω^g and its scores
+  bool goal_symbols = false;
+  std::vector<OptionId> task_plan;
+  std::vector<std::string> task_plan_names;
+  bool task_plan_found = false;
+  double task_plan_probability = 0;  // in the model, exact
+  int check_runs = 0, check_successes = 0;
+  int replan_runs = 0, replan_successes = 0;
+  double mean_replans = 0;
+  bool success() const { return check_successes > 0; }  // the published driver's score
+  double success_rate() const { return check_runs ? double(check_successes) / check_runs : 0.0; }
+  double replan_success_rate() const { return replan_runs ? double(replan_successes) / replan_runs : 0.0; }
+  struct Seconds {
+    double discover = 0, collect = 0, abstraction = 0, target = 0, task = 0, check = 0, total = 0;
+  } seconds;
+};
+
+// "[ 1:(go_down,{}),\n  2:(go_left,go_up) ]": the paper's readable plan (Figure "plans generated").
+inline std::string format_plan(const std::vector<std::string>& names) {
+  if (names.empty()) return "[ ]";
+  std::string out = "[ ";
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    if (k) out += ",\n  ";
+    out += fmt::format("{}:{}", k + 1, names[k]);
+  }
+  return out + " ]";
+}
+
+namespace detail {
+
+template <typename Model>
+struct ModelClassifier;
+template <typename Classifier, typename Density>
+struct ModelClassifier<abstraction::SymbolicModel<Classifier, Density>> {
+  using type = Classifier;
+};
+
+class Stopwatch {
+public:
+  double seconds() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(); }
+
+private:
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+}  // namespace detail
+
+template <typename Environment, typename Abstraction, typename Planner, typename GoalSelector>
+  requires dpa::Environment<Environment> && dpa::Planner<Planner, planning::Task, planning::SearchBudget> &&
+           dpa::GoalSelector<GoalSelector, Experience>
+class DiscoverPlanActType {
+public:
+  using Model = typename Abstraction::Model;
+  using Classifier = typename detail::ModelClassifier<Model>::type;
+  using Translator = StateToSymbolsType<Classifier>;
+
+  DiscoverPlanActType(Environment environment, Abstraction abstraction, Planner planner, GoalSelector selector,
+                      DiscoverPlanActConfig config = {}, Classifier target_classifier = Classifier{})
+      : env_(std::move(environment)),
+        abstraction_(std::move(abstraction)),
+        planner_(std::move(planner)),
+        selector_(std::move(selector)),
+        config_(std::move(config)),
+        translator_(config_.translation, std::move(target_classifier)),
+        initiation_(env_.state_dim()),
+        transitions_(env_.state_dim(), config_.collect.mask_tolerance) {
+    if (config_.target_attempts < 0) fail("DiscoverPlanAct: target_attempts {} must be >= 0", config_.target_attempts);
+    if (config_.check_runs < 0 || config_.replan_runs < 0 || config_.max_replans < 0)
+      fail("DiscoverPlanAct: check_runs ({}), replan_runs ({}) and max_replans ({}) must be >= 0", config_.check_runs,
+           config_.replan_runs, config_.max_replans);
+  }
+
+  // One cycle of Algorithm 1. The rng is the only source of randomness: the same seed gives the
+  // same cycles. Sub-steps that only measure (the check runs) draw their own stream from it once,
+  // so that changing check_runs does not change what the agent explores.
+  CycleReport cycle(Rng& rng) {
+    detail::Stopwatch total;
+    CycleReport r;
+    r.cycle = cycle_++;
+    // 1. discover options after ω^EX.
+    {
+      detail::Stopwatch w;
+      r.new_options = static_cast<std::size_t>(options::discover(env_, options_, config_.discovery, rng, plan_));
+      r.options = options_.size();
+      r.seconds.discover = w.seconds();
+    }
+    // 2. collect data after ω^EX, appended to everything so far (episode ids never repeat).
+    {
+      detail::Stopwatch w;
+      if (!options_.empty()) {
+        auto collect = config_.collect;
+        collect.first_episode = episodes_;
+        auto data = options::collect(env_, options_, collect, rng, plan_);
+        episodes_ += collect.episodes;
+        r.new_transitions = data.transitions.size();
+        initiation_.append(data.initiation);
+        transitions_.append(data.transitions);
+      }
+      r.transitions = transitions_.size();
+      r.initiation = initiation_.size();
+      r.seconds.collect = w.seconds();
+    }
+    // 3. rebuild the model on all data. Too little data (the first cycles) is not an error of the
+    // loop: the cycle scores 0 and the next one explores from the reset state.
+    plan_.clear();
+    model_.reset();
+    {
+      detail::Stopwatch w;
+      try {
+        if (transitions_.empty()) fail("no transition data yet");
+        model_.emplace(abstraction_.build(initiation_, transitions_, rng));
+        r.model_built = true;
+      } catch (const Error& e) {
+        r.model_error = e.what();
+      }
+      r.seconds.abstraction = w.seconds();
+    }
+    if (model_) {
+      const Model& m = *model_;
+      r.partitions = m.partitions().size();
+      r.symbols = m.symbol_count();
+      r.actions = m.actions().size();
+      r.factors = m.factors().size();
+      domain_ = m.domain();
+      // 4. a target and ω^EX to it.
+      {
+        detail::Stopwatch w;
+        plan_target(m, rng, r);
+        r.seconds.target = w.seconds();
+      }
+      // 5. ω^g to the task goal, and the score.
+      {
+        detail::Stopwatch w;
+        plan_task(m, r);
+        r.seconds.task = w.seconds();
+      }
+      {
+        detail::Stopwatch w;
+        Rng check_rng(rng());
+        check(m, r, check_rng);
+        r.seconds.check = w.seconds();
+      }
+    } else {
+      domain_.reset();
+      target_problem_.reset();
+      task_problem_.reset();
+      task_plan_.clear();
+      rng();  // the check stream's draw, so that later cycles do not shift with model failures
+    }
+    r.exploration_plan = plan_;
+    r.exploration_plan_names = names_of(plan_);
+    r.seconds.total = total.seconds();
+    return r;
+  }
+
+  // Runs `cycles` cycles, calling observer(report) after each; an observer that returns bool can
+  // stop the loop early by returning false. Returns every report.
+  template <typename Observer>
+  std::vector<CycleReport> run(int cycles, Rng& rng, Observer&& observer) {
+    if (cycles < 1) fail("DiscoverPlanAct::run: cycles = {} (need at least 1)", cycles);
+    std::vector<CycleReport> out;
+    for (int c = 0; c < cycles; ++c) {
+      out.push_back(cycle(rng));
+      if constexpr (std::is_convertible_v<std::invoke_result_t<Observer&, const CycleReport&>, bool>) {
+        if (!observer(out.back())) break;
+      } else {
+        observer(out.back());
+      }
+    }
+    return out;
+  }
+  std::vector<CycleReport> run(int cycles, Rng& rng) {
+    return run(cycles, rng, [](const CycleReport&) {});
+  }
+
+  // State after the last cycle.
+  const Environment& environment() const { return env_; }
+  Environment& environment() { return env_; }
+  const options::OptionSet& options() const { return options_; }
+  const InitiationData& initiation() const { return initiation_; }
+  const TransitionData& transitions() const { return transitions_; }
+  const std::optional<Model>& model() const { return model_; }
+  const std::optional<ppddl::Domain>& domain() const { return domain_; }
+  const std::optional<ppddl::Problem>& target_problem() const { return target_problem_; }
+  const std::optional<ppddl::Problem>& task_problem() const { return task_problem_; }
+  const std::vector<OptionId>& exploration_plan() const { return plan_; }
+  const std::vector<OptionId>& task_plan() const { return task_plan_; }
+  const DiscoverPlanActConfig& config() const { return config_; }
+  int cycles_done() const { return cycle_; }
+
+  std::vector<std::string> names_of(const std::vector<OptionId>& plan) const {
+    std::vector<std::string> out;
+    for (OptionId id : plan) out.push_back(options_.at(id).name(env_));
+    return out;
+  }
+
+private:
+  // The options of a plan, through the model (the task's actions are the domain's, in order).
+  static std::vector<OptionId> options_of(const Model& m, const planning::Plan& plan) {
+    std::vector<OptionId> out;
+    for (std::size_t a : plan.actions) out.push_back(m.option_of(a));
+    return out;
+  }
+
+  void plan_target(const Model& m, Rng& rng, CycleReport& r) {
+    target_problem_.reset();
+    if (config_.target_attempts == 0) return;
+    const Points visited = detail::visited_states(transitions_);
+    const Experience experience{transitions_, config_.selector_origin};
+    for (int attempt = 0; attempt < config_.target_attempts; ++attempt) {
+      auto target = selector_.select(experience, rng);
+      ++r.target_attempts;
+      if (!target) return;  // action babbling, or nothing visited
+      auto t = translator_.translate(*target, m, visited, rng);
+      if (!t) continue;
+      auto problem = m.problem(m.start_symbols(), t->symbols, "im_goal");
+      const auto task = planning::compile(*domain_, problem);
+      auto plan = planner_.solve(task, config_.target_budget);
+      // An empty plan means the target already holds at the start: no exploration gained, try again.
+      if (!plan || plan->empty()) continue;
+      plan_ = options_of(m, *plan);
+      r.target = std::move(target);
+      r.target_symbols = t->symbols;
+      r.target_score = t->score;
+      target_problem_ = std::move(problem);
+      return;
+    }
+  }
+
+  void plan_task(const Model& m, CycleReport& r) {
+    task_problem_.reset();
+    task_plan_.clear();
+    task_.reset();
+    task_plan_bits_.reset();
+    if (!m.goal_symbols()) return;  // the goal was never reached during exploration
+    r.goal_symbols = true;
+    task_problem_ = m.problem(m.start_symbols(), *m.goal_symbols(), "task_goal");
+    task_ = planning::compile(*domain_, *task_problem_);
+    auto plan = planner_.solve(*task_, config_.task_budget);
+    if (!plan) return;
+    r.task_plan_found = true;
+    task_plan_ = options_of(m, *plan);
+    r.task_plan = task_plan_;
+    r.task_plan_names = names_of(task_plan_);
+    r.task_plan_probability = planning::success_probability(*task_, *plan);
+    task_plan_bits_ = std::move(plan);
+  }
+
+  // Any-of-N and fraction of N open-loop runs from a plain reset; then the closed-loop executor.
+  void check(const Model& m, CycleReport& r, Rng& rng) {
+    if (!task_plan_bits_) return;
+    for (int run = 0; run < config_.check_runs; ++run) {
+      env_.reset(rng);
+      ++r.check_runs;
+      r.check_successes += options::execute_plan(env_, options_, task_plan_, rng, config_.collect.max_steps).goal_reached;
+    }
+    int replans = 0;
+    for (int run = 0; run < config_.replan_runs; ++run) {
+      ++r.replan_runs;
+      int used = 0;
+      r.replan_successes += replan_run(m, rng, used);
+      replans += used;
+    }
+    if (r.replan_runs) r.mean_replans = double(replans) / r.replan_runs;
+  }
+
+  // The symbols of the current low-level state as task facts: notfailed plus, per factor, the most
+  // likely symbol that holds (SymbolicModel::symbols_of).
+  planning::StateBits observe(const Model& m) const {
+    planning::StateBits s(task_->words(), 0);
+    const int nf = task_->fact(Model::notfailed);
+    if (nf >= 0) planning::Task::set(s.data(), nf, true);
+    for (int id : m.symbols_of(env_.state())) {
+      const int f = task_->fact(m.symbol_name(id));
+      if (f >= 0) planning::Task::set(s.data(), f, true);
+    }
+    return s;
+  }
+
+  bool replan_run(const Model& m, Rng& rng, int& replans) {
+    env_.reset(rng);
+    std::vector<std::size_t> plan = task_plan_bits_->actions;
+    std::size_t k = 0;
+    const std::size_t max_options = 3 * plan.size() + 20;
+    for (std::size_t executed = 0; executed < max_options; ++executed) {
+      if (env_.goal_reached()) return true;
+      const auto observed = observe(m);
+      if (k >= plan.size() || !task_->applicable(observed.data(), plan[k])) {
+        if (replans >= config_.max_replans) return false;
+        ++replans;
+        std::optional<planning::Plan> again;
+        if constexpr (requires { planner_.solve_from(*task_, observed, config_.target_budget); }) {
+          again = planner_.solve_from(*task_, observed, config_.target_budget);
+        } else {
+          planning::Task copy = *task_;
+          copy.init = observed;
+          again = planner_.solve(copy, config_.target_budget);
+        }
+        if (!again || again->empty()) return env_.goal_reached();
+        plan = again->actions;
+        k = 0;
+      }
+      const auto& option = options_.at(m.option_of(plan[k++]));
+      if (options::can_execute(env_, option)) options::run(env_, option, rng, config_.collect.max_steps, nullptr, nullptr);
+    }
+    return env_.goal_reached();
+  }
+
+  Environment env_;
+  Abstraction abstraction_;
+  Planner planner_;
+  GoalSelector selector_;
+  DiscoverPlanActConfig config_;
+  Translator translator_;
+  options::OptionSet options_;
+  InitiationData initiation_;
+  TransitionData transitions_;
+  std::optional<Model> model_;
+  std::optional<ppddl::Domain> domain_;
+  std::optional<ppddl::Problem> target_problem_, task_problem_;
+  std::optional<planning::Task> task_;
+  std::optional<planning::Plan> task_plan_bits_;
+  std::vector<OptionId> plan_;       // ω^EX for the next cycle
+  std::vector<OptionId> task_plan_;  // ω^g of the last cycle
+  std::int64_t episodes_ = 0;
+  int cycle_ = 0;
+};
+
+}  // namespace dpa::agent

@@ -1,0 +1,132 @@
+// The loop on a small world whose answer is known: a corridor of five cells with a switch in cell 0
+// that opens a door between cells 2 and 3; the task is to reach cell 4. Policies: the abstraction
+// tests' k-NN classifier (it reads every variable), the library's KDE and DBSCAN, the built-in planner.
+#include <dpa/agent/discover_plan_act.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <dpa/learn/dbscan.hpp>
+#include <dpa/learn/kde.hpp>
+
+#include "abstraction/corridor.hpp"
+
+namespace {
+
+struct SwitchCorridor {
+  int x = 0;
+  bool on = false;
+  dpa::Index state_dim() const { return 2; }
+  int primitive_count() const { return 3; }
+  std::string primitive_name(int i) const { return i == 0 ? "left" : i == 1 ? "right" : "press"; }
+  bool one_shot(int i) const { return i == 2; }
+  dpa::State reset(dpa::Rng&) {
+    x = 0;
+    on = false;
+    return state();
+  }
+  dpa::State state() const { return dpa::State{{x / 4.0, on ? 1.0 : 0.0}}; }
+  bool available(int i) const {
+    if (i == 0) return x > 0;
+    if (i == 1) return x < 4 && (x != 2 || on);
+    return x == 0;
+  }
+  dpa::Scalar step(int i, dpa::Rng&) {
+    if (i == 0) --x;
+    else if (i == 1) ++x;
+    else on = !on;
+    return -1;
+  }
+  bool goal_reached() const { return x == 4; }
+};
+
+using KnnAbstraction = dpa::AbstractionType<dpa::test::KnnClassifier, dpa::learn::GaussianKde, dpa::learn::Dbscan>;
+template <typename Selector>
+using Loop = dpa::agent::DiscoverPlanActType<SwitchCorridor, KnnAbstraction, dpa::planning::DeterminizedAStar, Selector>;
+
+// The target classifier: the nearest neighbour decides (the corridor has only ten distinct states,
+// too few for a k = 5 vote inside an epsilon-ball).
+dpa::test::KnnClassifier knn1() {
+  dpa::test::KnnClassifier k;
+  k.k = 1;
+  return k;
+}
+
+dpa::agent::DiscoverPlanActConfig small_config() {
+  dpa::agent::DiscoverPlanActConfig c;
+  c.discovery.steps = 30;
+  c.collect.episodes = 4;
+  c.collect.steps = 20;
+  c.target_attempts = 5;
+  c.check_runs = 5;
+  c.replan_runs = 5;
+  return c;
+}
+
+}  // namespace
+
+TEST_CASE("The loop learns the switch corridor: options and data only grow, late cycles succeed", "[dpa]") {
+  Loop<dpa::agent::DistanceGoalBabbling> loop(SwitchCorridor{}, KnnAbstraction{}, dpa::planning::DeterminizedAStar{},
+                                              dpa::agent::DistanceGoalBabbling{}, small_config(), knn1());
+  dpa::Rng rng(17);
+  int observed = 0;
+  auto reports = loop.run(6, rng, [&](const dpa::agent::CycleReport& r) { CHECK(r.cycle == observed++); });
+  REQUIRE(reports.size() == 6);
+  CHECK(observed == 6);
+  for (std::size_t c = 1; c < reports.size(); ++c) {
+    CHECK(reports[c].options >= reports[c - 1].options);
+    CHECK(reports[c].transitions > reports[c - 1].transitions);
+    CHECK(reports[c].initiation > reports[c - 1].initiation);
+  }
+  const auto& last = reports.back();
+  INFO("model error: " << last.model_error);
+  REQUIRE(last.model_built);
+  CHECK(last.goal_symbols);
+  REQUIRE(last.task_plan_found);
+  CHECK(last.success());
+  CHECK(last.success_rate() == 1.0);  // the world is deterministic
+  CHECK(last.replan_success_rate() == 1.0);
+  CHECK(last.task_plan_probability > 0.5);
+  // the plan goes through the switch: press, then walk right
+  const auto plan = dpa::agent::format_plan(last.task_plan_names);
+  CHECK_THAT(plan, Catch::Contains("(press,{})"));
+  CHECK_THAT(plan, Catch::StartsWith("[ 1:"));
+  CHECK(loop.task_problem().has_value());
+  CHECK(loop.task_problem()->name == "task_goal");
+  // distance babbling found targets and planned to them
+  bool explored = false;
+  for (const auto& r : reports) explored = explored || !r.exploration_plan.empty();
+  CHECK(explored);
+}
+
+TEST_CASE("Action babbling never plans an exploration plan; the loop is reproducible", "[dpa]") {
+  auto make = [] {
+    return Loop<dpa::agent::ActionBabbling>(SwitchCorridor{}, KnnAbstraction{}, dpa::planning::DeterminizedAStar{},
+                                            dpa::agent::ActionBabbling{}, small_config());
+  };
+  auto a = make(), b = make();
+  dpa::Rng ra(3), rb(3);
+  auto x = a.run(3, ra), y = b.run(3, rb);
+  for (std::size_t c = 0; c < x.size(); ++c) {
+    CHECK(x[c].exploration_plan.empty());
+    CHECK(x[c].target_attempts <= 1);
+    CHECK(x[c].transitions == y[c].transitions);
+    CHECK(x[c].symbols == y[c].symbols);
+    CHECK(x[c].task_plan == y[c].task_plan);
+    CHECK(x[c].check_successes == y[c].check_successes);
+  }
+  CHECK_THROWS_WITH(a.run(0, ra), Catch::Contains("cycles = 0"));
+}
+
+TEST_CASE("An observer returning false stops the loop", "[dpa]") {
+  Loop<dpa::agent::GoalBabbling> loop(SwitchCorridor{}, KnnAbstraction{}, dpa::planning::DeterminizedAStar{},
+                                      dpa::agent::GoalBabbling{}, small_config(), knn1());
+  dpa::Rng rng(1);
+  auto reports = loop.run(5, rng, [](const dpa::agent::CycleReport& r) { return r.cycle < 1; });
+  CHECK(reports.size() == 2);
+  CHECK(loop.cycles_done() == 2);
+}
+
+TEST_CASE("Plans print in the paper's form", "[dpa]") {
+  CHECK(dpa::agent::format_plan({}) == "[ ]");
+  CHECK(dpa::agent::format_plan({"(go_down,{})", "(go_left,go_up)"}) == "[ 1:(go_down,{}),\n  2:(go_left,go_up) ]");
+}
