@@ -54,8 +54,7 @@ public:
       Index i, j;
       if (!select_working_set(i, j)) {
         // Optimal on the active set: check the whole problem before stopping.
-        reconstruct_gradient();
-        active_ = l_;
+        unshrink_all();
         if (!select_working_set(i, j)) break;
         counter = 1;  // shrink again at the next iteration
       }
@@ -66,8 +65,7 @@ public:
     out.iterations = iter;
     if (iter >= max_iter) {
       out.reached_max_iterations = true;
-      reconstruct_gradient();
-      active_ = l_;
+      unshrink_all();
     }
     out.rho = compute_rho();
     double obj = 0;
@@ -88,6 +86,9 @@ private:
     K_ = &kernel;
     l_ = static_cast<Index>(points.size());
     active_ = l_;
+    // Rows over this sub-problem's points carry full_token_ (none needed when it is the whole set).
+    full_token_ = l_ == kernel.size() ? 0 : kernel.new_token();
+    lo_ = std::numeric_limits<std::uint64_t>::max(), hi_ = 0;
     orig_.assign(points.begin(), points.end());
     y_.assign(y.begin(), y.end());
     C_.assign(C.begin(), C.end());
@@ -100,12 +101,14 @@ private:
     alpha_.assign(u(l_), 0.0);
     if (!alpha0.empty()) alpha_.assign(alpha0.begin(), alpha0.end());
     status_.resize(u(l_));
+    up_.resize(u(l_));
+    low_.resize(u(l_));
     for (Index k = 0; k < l_; ++k) update_status(k);
     G_.assign(u(l_), -1.0);
     G_bar_.assign(u(l_), 0.0);
     for (Index i = 0; i < l_; ++i) {
       if (status_[u(i)] == lower) continue;
-      const float* Ki = K_->row(orig_[u(i)]);
+      const float* Ki = full_row(i);
       const double ai = alpha_[u(i)] * y_[u(i)];
       for (Index k = 0; k < l_; ++k) G_[u(k)] += y_[u(k)] * (ai * Ki[orig_[u(k)]]);
       if (status_[u(i)] == upper) {
@@ -118,12 +121,15 @@ private:
   void update_status(Index k) {
     const double a = alpha_[u(k)];
     status_[u(k)] = a >= C_[u(k)] ? upper : (a <= 0 ? lower : free_);
+    // Membership of I_up and I_low, kept as flags because working-set selection tests them per point.
+    up_[u(k)] = y_[u(k)] > 0 ? !is_upper(k) : !is_lower(k);
+    low_[u(k)] = y_[u(k)] > 0 ? !is_lower(k) : !is_upper(k);
   }
   bool is_upper(Index k) const { return status_[u(k)] == upper; }
   bool is_lower(Index k) const { return status_[u(k)] == lower; }
   // I_up: alpha can move so that y_k alpha_k grows; I_low: so that it shrinks.
-  bool in_up(Index k) const { return y_[u(k)] > 0 ? !is_upper(k) : !is_lower(k); }
-  bool in_low(Index k) const { return y_[u(k)] > 0 ? !is_lower(k) : !is_upper(k); }
+  bool in_up(Index k) const { return up_[u(k)] != 0; }
+  bool in_low(Index k) const { return low_[u(k)] != 0; }
 
   // WSS 2 of Fan, Chen & Lin: i maximises -y_i G_i over I_up; j minimises the second-order decrease
   // -(b_ij^2)/a_ij over t in I_low with -y_t G_t < -y_i G_i. Ties go to the later index (>=, <=), as
@@ -131,21 +137,29 @@ private:
   bool select_working_set(Index& out_i, Index& out_j) {
     double gmax = -std::numeric_limits<double>::infinity(), gmax2 = gmax;
     Index i = -1;
-    for (Index t = 0; t < active_; ++t) {
-      if (!in_up(t)) continue;
-      const double v = -y_[u(t)] * G_[u(t)];
+    const double* G = G_.data();
+    const std::int8_t* y = y_.data();
+    const std::uint8_t* up = up_.data();
+    const std::uint8_t* low = low_.data();
+    const Index n = active_;
+    for (Index t = 0; t < n; ++t) {
+      if (!up[t]) continue;
+      const double v = -y[t] * G[t];
       if (v >= gmax) gmax = v, i = t;
     }
     Index j = -1;
     double best = std::numeric_limits<double>::infinity();
-    const float* Ki = i >= 0 ? K_->row(orig_[u(i)]) : nullptr;
-    for (Index t = 0; t < active_; ++t) {
-      if (!in_low(t)) continue;
-      const double v = y_[u(t)] * G_[u(t)];  // = -(-y_t G_t)
+    const float* Ki = i >= 0 ? active_row(i) : nullptr;
+    const Index* orig = orig_.data();
+    const double* QD = QD_.data();
+    const double qi = i >= 0 ? QD[i] : 0.0;
+    for (Index t = 0; t < n; ++t) {
+      if (!low[t]) continue;
+      const double v = y[t] * G[t];  // = -(-y_t G_t)
       if (v >= gmax2) gmax2 = v;
       const double b = gmax + v;
       if (b > 0) {
-        double a = QD_[u(i)] + QD_[u(t)] - 2.0 * static_cast<double>(Ki[orig_[u(t)]]);
+        double a = qi + QD[t] - 2.0 * static_cast<double>(Ki[orig[t]]);
         if (a <= 0) a = kTau;
         const double obj = -(b * b) / a;
         if (obj <= best) best = obj, j = t;
@@ -159,8 +173,8 @@ private:
 
   // The analytic minimiser along the feasible line through (alpha_i, alpha_j), clipped to the box.
   void step(Index i, Index j) {
-    const float* Ki = K_->row(orig_[u(i)]);
-    const float* Kj = K_->row(orig_[u(j)]);
+    const float* Ki = active_row(i);
+    const float* Kj = active_row(j);
     const double Ci = C_[u(i)], Cj = C_[u(j)];
     const double old_i = alpha_[u(i)], old_j = alpha_[u(j)];
     double a = QD_[u(i)] + QD_[u(j)] - 2.0 * static_cast<double>(Ki[orig_[u(j)]]);
@@ -211,10 +225,12 @@ private:
     update_status(j);
     // G_bar_k = sum over upper-bound t of C_t Q_kt, kept for gradient reconstruction.
     if (was_upper_i != is_upper(i)) {
+      Ki = full_row(i);
       const double ci = (was_upper_i ? -Ci : Ci) * y_[u(i)];
       for (Index k = 0; k < l_; ++k) G_bar_[u(k)] += y_[u(k)] * (ci * Ki[orig_[u(k)]]);
     }
     if (was_upper_j != is_upper(j)) {
+      Kj = full_row(j);
       const double cj = (was_upper_j ? -Cj : Cj) * y_[u(j)];
       for (Index k = 0; k < l_; ++k) G_bar_[u(k)] += y_[u(k)] * (cj * Kj[orig_[u(k)]]);
     }
@@ -243,9 +259,9 @@ private:
     if (!unshrink_ && gmax1 + gmax2 <= eps_ * 10) {
       // Close to the end: bring everything back once, so that a variable shrunk early is rechecked.
       unshrink_ = true;
-      reconstruct_gradient();
-      active_ = l_;
+      unshrink_all();
     }
+    const Index before = active_;
     for (Index k = 0; k < active_; ++k) {
       if (!can_shrink(k, gmax1, gmax2)) continue;
       --active_;
@@ -257,6 +273,29 @@ private:
         --active_;
       }
     }
+    if (active_ < before) {
+      // A smaller active set: rows computed for any active set since the last unshrink contain it.
+      hi_ = K_->new_token();
+      lo_ = std::min(lo_, hi_);
+    }
+  }
+
+  // Rows over the active positions, and over all positions of the sub-problem.
+  const float* active_row(Index pos) {
+    if (active_ == l_) return full_row(pos);
+    return K_->row(orig_[u(pos)], {.need = std::span<const Index>(orig_.data(), u(active_)),
+                                   .full = full_token_, .lo = lo_, .hi = hi_, .token = hi_});
+  }
+  const float* full_row(Index pos) {
+    if (full_token_ == 0) return K_->row(orig_[u(pos)]);
+    return K_->row(orig_[u(pos)], {.need = std::span<const Index>(orig_.data(), u(l_)), .full = full_token_,
+                                   .lo = 1, .hi = 0, .token = full_token_});
+  }
+
+  void unshrink_all() {
+    reconstruct_gradient();
+    active_ = l_;
+    lo_ = std::numeric_limits<std::uint64_t>::max(), hi_ = 0;
   }
 
   void swap_positions(Index a, Index b) {
@@ -267,6 +306,8 @@ private:
     std::swap(QD_[u(a)], QD_[u(b)]);
     std::swap(alpha_[u(a)], alpha_[u(b)]);
     std::swap(status_[u(a)], status_[u(b)]);
+    std::swap(up_[u(a)], up_[u(b)]);
+    std::swap(low_[u(a)], low_[u(b)]);
     std::swap(G_[u(a)], G_[u(b)]);
     std::swap(G_bar_[u(a)], G_bar_[u(b)]);
   }
@@ -279,14 +320,14 @@ private:
     for (Index k = 0; k < active_; ++k) nr_free += status_[u(k)] == free_;
     if (nr_free * l_ > 2 * active_ * (l_ - active_)) {
       for (Index i = active_; i < l_; ++i) {
-        const float* Ki = K_->row(orig_[u(i)]);
+        const float* Ki = active_row(i);
         for (Index k = 0; k < active_; ++k)
           if (status_[u(k)] == free_) G_[u(i)] += alpha_[u(k)] * (y_[u(i)] * y_[u(k)] * Ki[orig_[u(k)]]);
       }
     } else {
       for (Index k = 0; k < active_; ++k) {
         if (status_[u(k)] != free_) continue;
-        const float* Kk = K_->row(orig_[u(k)]);
+        const float* Kk = full_row(k);
         const double ak = alpha_[u(k)];
         for (Index i = active_; i < l_; ++i) G_[u(i)] += ak * (y_[u(i)] * y_[u(k)] * Kk[orig_[u(i)]]);
       }
@@ -317,10 +358,12 @@ private:
   Index l_ = 0, active_ = 0;
   double eps_ = 1e-3;
   bool unshrink_ = false;
+  std::uint64_t full_token_ = 0, lo_ = 0, hi_ = 0;
   std::vector<Index> orig_, sub_;
   std::vector<std::int8_t> y_;
   std::vector<double> C_, QD_, alpha_, G_, G_bar_;
   std::vector<Status> status_;
+  std::vector<std::uint8_t> up_, low_;
 };
 
 }  // namespace dpa::learn::detail

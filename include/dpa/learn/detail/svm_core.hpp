@@ -26,53 +26,64 @@ struct SubModel {
   std::vector<double> alpha;   // per training point (in the order given), for warm starts
 };
 
-// Trains on the cache points `train` with labels y (per cache point, +-1) and the per-class bounds
-// c_pos, c_neg. A single-class training set gives an empty model whose decision is the class sign
-// (libsvm's convention inside Platt's folds), through rho.
+// Trains on entries (cache point, label +-1, bound C): a cache point may appear more than once (a
+// merged duplicate carries its multiplicity in C; a point seen with both labels appears twice). The
+// solver sees the positive entries first, then the negative ones, each in the given order: libsvm
+// groups its training set by class this way, and the order decides ties in working-set selection, so
+// the same order gives the same path (and the same solution to rounding). A single-class set gives an
+// empty model whose decision is the class sign (libsvm's convention inside Platt's folds).
+inline SubModel train_entries(KernelCache& kernel, std::span<const Index> points, std::span<const std::int8_t> y,
+                              std::span<const double> C, const SmoSettings& settings,
+                              std::span<const double> warm_alpha = {}) {
+  const std::size_t l = points.size();
+  std::vector<std::size_t> order;
+  order.reserve(l);
+  for (int cls : {1, -1})
+    for (std::size_t k = 0; k < l; ++k)
+      if (y[k] == cls) order.push_back(k);
+  const std::size_t n_pos = static_cast<std::size_t>(std::count(y.begin(), y.end(), std::int8_t{1}));
+  SubModel m;
+  m.alpha.assign(l, 0.0);
+  if (n_pos == 0 || n_pos == l) {
+    m.rho = n_pos > 0 ? -1.0 : 1.0;
+    return m;
+  }
+  std::vector<Index> pts(l);
+  std::vector<std::int8_t> yy(l);
+  std::vector<double> CC(l), alpha0;
+  for (std::size_t r = 0; r < l; ++r) pts[r] = points[order[r]], yy[r] = y[order[r]], CC[r] = C[order[r]];
+  if (!warm_alpha.empty()) {
+    alpha0.resize(l);
+    for (std::size_t r = 0; r < l; ++r) alpha0[r] = std::clamp(warm_alpha[order[r]], 0.0, CC[r]);
+  }
+  SmoSolver solver;
+  SmoSolution s = solver.solve(kernel, pts, yy, CC, settings, alpha0);
+  m.rho = s.rho;
+  m.iterations = s.iterations;
+  std::vector<std::pair<Index, double>> sv;
+  for (std::size_t r = 0; r < l; ++r) {
+    m.alpha[order[r]] = s.alpha[r];
+    if (s.alpha[r] > 0) sv.emplace_back(pts[r], yy[r] * s.alpha[r]);
+  }
+  std::sort(sv.begin(), sv.end());
+  for (auto& [i, c] : sv) {
+    if (!m.support.empty() && m.support.back() == i) m.coef.back() += c;  // one point, both labels
+    else m.support.push_back(i), m.coef.push_back(c);
+  }
+  return m;
+}
+
+// Trains on the distinct cache points `train` with labels y (per cache point, +-1) and per-class bounds.
 inline SubModel train_sub(KernelCache& kernel, std::span<const Index> train, std::span<const std::int8_t> y,
                           double c_pos, double c_neg, const SmoSettings& settings,
                           std::span<const double> warm_alpha = {}) {
-  // The solver sees the positives first, then the negatives, each in the given order: libsvm groups
-  // its training set by class this way, and the order decides ties in working-set selection, so the
-  // same order gives the same path (and the same solution to rounding).
-  std::vector<std::size_t> order;
-  order.reserve(train.size());
-  for (int cls : {1, -1})
-    for (std::size_t k = 0; k < train.size(); ++k)
-      if (y[static_cast<std::size_t>(train[k])] == cls) order.push_back(k);
-  const std::size_t n_pos = static_cast<std::size_t>(
-      std::count_if(train.begin(), train.end(), [&](Index i) { return y[static_cast<std::size_t>(i)] > 0; }));
-  SubModel m;
-  if (n_pos == 0 || n_pos == train.size()) {
-    m.rho = n_pos > 0 ? -1.0 : 1.0;
-    m.alpha.assign(train.size(), 0.0);
-    return m;
-  }
-  std::vector<Index> points(train.size());
   std::vector<std::int8_t> yy(train.size());
-  std::vector<double> C(train.size()), alpha0;
-  for (std::size_t r = 0; r < order.size(); ++r) {
-    points[r] = train[order[r]];
-    yy[r] = y[static_cast<std::size_t>(points[r])];
-    C[r] = yy[r] > 0 ? c_pos : c_neg;
+  std::vector<double> C(train.size());
+  for (std::size_t k = 0; k < train.size(); ++k) {
+    yy[k] = y[static_cast<std::size_t>(train[k])];
+    C[k] = yy[k] > 0 ? c_pos : c_neg;
   }
-  if (!warm_alpha.empty()) {
-    alpha0.resize(train.size());
-    for (std::size_t r = 0; r < order.size(); ++r) alpha0[r] = std::min(warm_alpha[order[r]], C[r]);
-  }
-  SmoSolver solver;
-  SmoSolution s = solver.solve(kernel, points, yy, C, settings, alpha0);
-  m.rho = s.rho;
-  m.iterations = s.iterations;
-  m.alpha.assign(train.size(), 0.0);
-  std::vector<std::pair<Index, double>> sv;
-  for (std::size_t r = 0; r < order.size(); ++r) {
-    m.alpha[order[r]] = s.alpha[r];
-    if (s.alpha[r] > 0) sv.emplace_back(points[r], yy[r] * s.alpha[r]);
-  }
-  std::sort(sv.begin(), sv.end());
-  for (auto& [i, c] : sv) m.support.push_back(i), m.coef.push_back(c);
-  return m;
+  return train_entries(kernel, train, yy, C, settings, warm_alpha);
 }
 
 // Decision values of a sub-model on cache points, from the cached rows of its support vectors.
