@@ -1,0 +1,402 @@
+// Precondition classifiers: the reference's backward-then-forward selection of state variables
+// (skills-to-symbols spec section 4.3), scored by cross-validated balanced accuracy instead of accuracy
+// (section 13.4), then (C, gamma) re-tuned on the chosen variables and a Platt-calibrated RbfSvm fitted.
+// PreconditionSvm is a ProbabilisticClassifier over the full state; it looks only at its features.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <span>
+#include <tuple>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "dpa/core/error.hpp"
+#include "dpa/core/types.hpp"
+#include "dpa/learn/detail/kernel_cache.hpp"
+#include "dpa/learn/detail/random.hpp"
+#include "dpa/learn/detail/svm_core.hpp"
+#include "dpa/learn/model_selection.hpp"
+#include "dpa/learn/svm.hpp"
+
+namespace dpa::learn {
+
+struct PreconditionSvmConfig {
+  std::vector<double> c_grid{1, 3, 5, 7, 9, 11, 13, 15};
+  std::vector<double> gamma_grid{4, 6, 8, 10, 12, 14, 16, 18, 20};
+  int folds = 3;                     // stratified, unshuffled (the reference's splitter)
+  double removal_threshold = 0.02;   // keep a variable whose removal costs more than this
+  double addition_threshold = 0.001; // add a variable that gains more than this
+  bool select_features = true;       // false: use every variable
+  int platt_folds = 5;
+  // How the search is made fast. The exhaustive search of the reference is coarse_samples = 0,
+  // coarse_stride = 1, warm_start = false; the defaults keep its cross-validated balanced accuracy
+  // within 0.01 on the reference data (benchmarks/bench_learn.cpp measures both).
+  Index coarse_samples = 1000;  // stratified subsample for the all-variable search and the selection (0 = all)
+  int coarse_stride = 3;        // the all-variable search uses every k-th value of each grid
+  bool warm_start = true;       // start each C from the solution of the previous C (same gamma, same fold)
+  double tolerance = 1e-3;
+  double cache_mb = 100;        // per gamma
+};
+
+namespace detail {
+
+// Cross-validation of an RBF SVC on the variables `features` of (X, y), on distinct points: identical
+// states with the same label are one SVM variable whose bound is multiplied by its count (the dual is
+// the same problem), so quantised states cost what their distinct values cost. Kernel rows are
+// cached per gamma over all distinct points and shared by the folds and the C values.
+class SvmCrossValidation {
+public:
+  SvmCrossValidation(const Points& X, const Labels& y, std::span<const int> features, int folds,
+                     const PreconditionSvmConfig& config)
+      : config_(config) {
+    const Index n = X.cols();
+    // Distinct columns over the features, by sorting.
+    Points Y(static_cast<Index>(features.size()), n);
+    for (std::size_t a = 0; a < features.size(); ++a) Y.row(static_cast<Index>(a)) = X.row(features[a]);
+    std::vector<Index> idx(static_cast<std::size_t>(n));
+    for (Index i = 0; i < n; ++i) idx[static_cast<std::size_t>(i)] = i;
+    std::sort(idx.begin(), idx.end(), [&](Index a, Index b) {
+      for (Index j = 0; j < Y.rows(); ++j)
+        if (Y(j, a) != Y(j, b)) return Y(j, a) < Y(j, b);
+      return a < b;
+    });
+    id_.assign(static_cast<std::size_t>(n), 0);
+    std::vector<Index> first;
+    for (std::size_t r = 0; r < idx.size(); ++r) {
+      if (r == 0 || (Y.col(idx[r]).array() != Y.col(idx[r - 1]).array()).any()) first.push_back(idx[r]);
+      id_[static_cast<std::size_t>(idx[r])] = static_cast<Index>(first.size() - 1);
+    }
+    U_.resize(Y.rows(), static_cast<Index>(first.size()));
+    for (std::size_t s = 0; s < first.size(); ++s) U_.col(static_cast<Index>(s)) = Y.col(first[s]);
+    y_.resize(static_cast<std::size_t>(n));
+    for (Index i = 0; i < n; ++i) y_[static_cast<std::size_t>(i)] = y(i) == 1 ? 1 : -1;
+    for (const auto& f : stratified_kfold(y, folds)) plans_.push_back({entries(f.train), entries(f.test)});
+  }
+
+  const Points& distinct_points() const { return U_; }
+  Index distinct_id(Index column) const { return id_[static_cast<std::size_t>(column)]; }
+
+  // Aggregated (distinct point, label) entries of some columns, with their counts.
+  struct Entries {
+    std::vector<Index> point;
+    std::vector<std::int8_t> y;
+    std::vector<double> count;
+    double n_pos = 0, n_neg = 0;
+  };
+  Entries entries(std::span<const Index> columns) const {
+    std::map<std::pair<Index, int>, double> agg;
+    for (Index c : columns) agg[{id_[static_cast<std::size_t>(c)], y_[static_cast<std::size_t>(c)]}] += 1;
+    Entries e;
+    for (const auto& [key, cnt] : agg) {
+      e.point.push_back(key.first);
+      e.y.push_back(static_cast<std::int8_t>(key.second));
+      e.count.push_back(cnt);
+      (key.second > 0 ? e.n_pos : e.n_neg) += cnt;
+    }
+    return e;
+  }
+
+  // The cache of one gamma, created on first use. Lookups of existing caches only read the map, so
+  // threads may share it once every gamma they use has been created.
+  KernelCache& kernel(double gamma) {
+    if (auto it = caches_.find(gamma); it != caches_.end()) return *it->second;
+    auto& k = caches_[gamma];
+    k = std::make_unique<KernelCache>(U_, KernelKind::rbf, gamma, config_.cache_mb);
+    return *k;
+  }
+
+  // Balanced bounds of the entries (n / (2 n_class) per unit of count) times C.
+  static std::vector<double> bounds(const Entries& e, double c) {
+    const double n = e.n_pos + e.n_neg;
+    const double wp = e.n_pos > 0 ? n / (2 * e.n_pos) : 1, wn = e.n_neg > 0 ? n / (2 * e.n_neg) : 1;
+    std::vector<double> C(e.point.size());
+    for (std::size_t k = 0; k < C.size(); ++k) C[k] = c * (e.y[k] > 0 ? wp : wn) * e.count[k];
+    return C;
+  }
+
+  SubModel train(KernelCache& kernel, const Entries& e, double c, std::span<const double> warm = {}) const {
+    const auto C = bounds(e, c);
+    return train_entries(kernel, e.point, e.y, C, {.eps = config_.tolerance}, warm);
+  }
+
+  // Per-fold warm starts for one gamma: the alphas at the previous C and that C.
+  struct Warm {
+    std::vector<std::vector<double>> alpha;
+    double c = 0;
+  };
+
+  // Mean over folds of the balanced accuracy at (c, gamma). Must be called for one gamma from one
+  // thread at a time (the gamma's cache and warm start are not shared).
+  double score(double c, double gamma, Warm* warm = nullptr) {
+    KernelCache& K = kernel(gamma);
+    double total = 0;
+    if (warm && warm->alpha.size() != plans_.size()) warm->alpha.assign(plans_.size(), {});
+    for (std::size_t f = 0; f < plans_.size(); ++f) {
+      const auto& plan = plans_[f];
+      std::vector<double> start;
+      if (warm && !warm->alpha[f].empty()) {
+        // Scaling by C/C_prev keeps y'a = 0 and the box: a feasible start near the new optimum.
+        start = warm->alpha[f];
+        for (auto& a : start) a *= c / warm->c;
+      }
+      SubModel m = train(K, plan.train, c, start);
+      if (warm) warm->alpha[f] = std::move(m.alpha);
+      const auto dec = sub_decisions(K, m, plan.test.point);
+      double right_pos = 0, right_neg = 0;
+      for (std::size_t k = 0; k < dec.size(); ++k) {
+        const bool positive = dec[k] > 0;
+        if (plan.test.y[k] > 0 && positive) right_pos += plan.test.count[k];
+        if (plan.test.y[k] < 0 && !positive) right_neg += plan.test.count[k];
+      }
+      double recall_sum = 0;
+      int classes = 0;
+      if (plan.test.n_pos > 0) recall_sum += right_pos / plan.test.n_pos, ++classes;
+      if (plan.test.n_neg > 0) recall_sum += right_neg / plan.test.n_neg, ++classes;
+      total += recall_sum / classes;
+    }
+    if (warm) warm->c = c;
+    return total / static_cast<double>(plans_.size());
+  }
+
+private:
+  struct Plan {
+    Entries train, test;
+  };
+  const PreconditionSvmConfig& config_;
+  Points U_;
+  std::vector<Index> id_;
+  std::vector<std::int8_t> y_;
+  std::vector<Plan> plans_;
+  std::map<double, std::unique_ptr<KernelCache>> caches_;
+};
+
+struct GridChoice {
+  double c = 0, gamma = 0, score = -1;
+  int evaluated = 0;
+};
+
+// The (C, gamma) grid in the reference's order (C outer, gamma inner; ties to the first point). Each C
+// row is scored in parallel over gamma; the search stops after a row that reaches balanced accuracy 1,
+// which no later point can beat.
+inline GridChoice grid_search_svm(SvmCrossValidation& cv, const std::vector<double>& cs,
+                                  const std::vector<double>& gammas, bool warm_start) {
+  for (double g : gammas) cv.kernel(g);  // create the caches before the threads share the map
+  std::vector<SvmCrossValidation::Warm> warm(gammas.size());
+  GridChoice best;
+  for (double c : cs) {
+    std::vector<double> row(gammas.size());
+    parallel_for(gammas.size(), [&](std::size_t g) { row[g] = cv.score(c, gammas[g], warm_start ? &warm[g] : nullptr); });
+    for (std::size_t g = 0; g < gammas.size(); ++g) {
+      ++best.evaluated;
+      if (row[g] > best.score) best.score = row[g], best.c = c, best.gamma = gammas[g];
+    }
+    if (best.score >= 1.0) break;
+  }
+  return best;
+}
+
+inline std::vector<double> every_kth(const std::vector<double>& v, int k) {
+  std::vector<double> out;
+  for (std::size_t i = 0; i < v.size(); i += static_cast<std::size_t>(std::max(k, 1))) out.push_back(v[i]);
+  return out;
+}
+
+}  // namespace detail
+
+class PreconditionSvm {
+public:
+  explicit PreconditionSvm(PreconditionSvmConfig config = {}) : config_(std::move(config)) {
+    if (config_.c_grid.empty() || config_.gamma_grid.empty()) fail("PreconditionSvm: the C and gamma grids must not be empty");
+    for (double c : config_.c_grid)
+      if (!(c > 0) || !std::isfinite(c)) fail("PreconditionSvm: C grid value {} must be finite and > 0", c);
+    for (double g : config_.gamma_grid)
+      if (!(g > 0) || !std::isfinite(g)) fail("PreconditionSvm: gamma grid value {} must be finite and > 0", g);
+    if (config_.folds < 2) fail("PreconditionSvm: folds = {} must be >= 2", config_.folds);
+    if (config_.platt_folds < 2) fail("PreconditionSvm: platt_folds = {} must be >= 2", config_.platt_folds);
+    if (config_.coarse_samples < 0) fail("PreconditionSvm: coarse_samples = {} must be >= 0", config_.coarse_samples);
+  }
+
+  const PreconditionSvmConfig& config() const { return config_; }
+
+  // X: the full state (dim x n); y in {0, 1}. rng draws the coarse subsample and Platt's folds.
+  void fit(const Points& X, const Labels& y, Rng& rng) {
+    Index n_pos, n_neg;
+    const auto yy = detail::check_training_set(X, y, "PreconditionSvm::fit", n_pos, n_neg);
+    (void)yy;
+    if (std::min(n_pos, n_neg) < 1 || X.cols() < config_.folds)
+      fail("PreconditionSvm::fit: {} points cannot fill {} folds", X.cols(), config_.folds);
+    dim_ = X.rows();
+    std::vector<int> all(static_cast<std::size_t>(dim_));
+    for (int j = 0; j < static_cast<int>(dim_); ++j) all[static_cast<std::size_t>(j)] = j;
+
+    features_ = all;
+    if (config_.select_features && dim_ > 1) {
+      // The selection runs on a stratified subsample (the coarse search); the final tuning on all data.
+      Points Xs;
+      Labels ys;
+      const bool sub = config_.coarse_samples > 0 && X.cols() > config_.coarse_samples;
+      if (sub) std::tie(Xs, ys) = stratified_subsample(X, y, config_.coarse_samples, rng);
+      const Points& XS = sub ? Xs : X;
+      const Labels& YS = sub ? ys : y;
+      features_ = select(XS, YS, all);
+    }
+
+    detail::SvmCrossValidation cv(X, y, features_, config_.folds, config_);
+    const auto choice = detail::grid_search_svm(cv, config_.c_grid, config_.gamma_grid, config_.warm_start);
+    c_ = choice.c, gamma_ = choice.gamma, cv_score_ = choice.score;
+    fit_final(cv, X, y, rng);
+  }
+
+  // The selected state variables, ascending.
+  const std::vector<int>& features() const { return features_; }
+  double c() const { return c_; }
+  double gamma() const { return gamma_; }
+  // The chosen model's mean cross-validated balanced accuracy on all the data.
+  double cv_balanced_accuracy() const { return cv_score_; }
+  const RbfSvm& classifier() const { return svm_; }
+  Index dim() const { return dim_; }
+
+  double probability(const State& x) const {
+    check(x.rows(), "probability");
+    State v(static_cast<Index>(features_.size()));
+    for (std::size_t a = 0; a < features_.size(); ++a) v(static_cast<Index>(a)) = x(features_[a]);
+    return svm_.probability(v);
+  }
+  Eigen::VectorXd probabilities(const Points& X) const {
+    check(X.rows(), "probabilities");
+    return svm_.probabilities(project(X));
+  }
+  Eigen::VectorXd decision_values(const Points& X) const {
+    check(X.rows(), "decision_values");
+    return svm_.decision_values(project(X));
+  }
+
+private:
+  void check(Index rows, const char* what) const {
+    if (dim_ == 0) fail("PreconditionSvm::{}: called before fit", what);
+    if (rows != dim_) fail("PreconditionSvm::{}: x has dimension {}, the classifier was fitted on {}", what, rows, dim_);
+  }
+  Points project(const Points& X) const {
+    Points P(static_cast<Index>(features_.size()), X.cols());
+    for (std::size_t a = 0; a < features_.size(); ++a) P.row(static_cast<Index>(a)) = X.row(features_[a]);
+    return P;
+  }
+
+  // About `samples` columns with each class in proportion (at least min(n_class, 100) of each), drawn
+  // uniformly without replacement, kept in input order (the unshuffled folds depend on it).
+  static std::pair<Points, Labels> stratified_subsample(const Points& X, const Labels& y, Index samples, Rng& rng) {
+    std::vector<Index> pos, neg;
+    for (Index i = 0; i < y.size(); ++i) (y(i) == 1 ? pos : neg).push_back(i);
+    const double n = static_cast<double>(y.size());
+    auto take = [&](std::vector<Index>& v) {
+      const Index want = std::min<Index>(static_cast<Index>(v.size()),
+                                         std::max<Index>(std::min<Index>(static_cast<Index>(v.size()), 100),
+                                                         static_cast<Index>(std::llround(double(samples) * double(v.size()) / n))));
+      detail::shuffle(v, rng);
+      v.resize(static_cast<std::size_t>(want));
+    };
+    take(pos);
+    take(neg);
+    std::vector<Index> keep = pos;
+    keep.insert(keep.end(), neg.begin(), neg.end());
+    std::sort(keep.begin(), keep.end());
+    Points Xs(X.rows(), static_cast<Index>(keep.size()));
+    Labels ys(static_cast<Index>(keep.size()));
+    for (std::size_t k = 0; k < keep.size(); ++k) Xs.col(static_cast<Index>(k)) = X.col(keep[k]), ys(static_cast<Index>(k)) = y(keep[k]);
+    return {Xs, ys};
+  }
+
+  // Spec section 4.3 with balanced accuracy: (C*, gamma*) from a (coarse) grid on all variables, a
+  // backward pass that keeps each variable whose removal costs more than removal_threshold, the best
+  // single variable if none was kept, then one forward pass adding variables that gain more than
+  // addition_threshold (stopping at a perfect score).
+  std::vector<int> select(const Points& X, const Labels& y, const std::vector<int>& all) {
+    detail::SvmCrossValidation full(X, y, all, config_.folds, config_);
+    const auto coarse = detail::grid_search_svm(full, detail::every_kth(config_.c_grid, config_.coarse_stride),
+                                                detail::every_kth(config_.gamma_grid, config_.coarse_stride),
+                                                config_.warm_start);
+    const double total = coarse.score, c = coarse.c, gamma = coarse.gamma;
+    auto score_of = [&](const std::vector<int>& vars) {
+      detail::SvmCrossValidation cv(X, y, vars, config_.folds, config_);
+      return cv.score(c, gamma);
+    };
+    const std::size_t d = all.size();
+    std::vector<double> without(d);
+    detail::parallel_for(d, [&](std::size_t m) {
+      std::vector<int> vars;
+      for (int v : all)
+        if (v != static_cast<int>(m)) vars.push_back(v);
+      without[m] = score_of(vars);
+    });
+    std::vector<int> mask;
+    for (std::size_t m = 0; m < d; ++m)
+      if (total - without[m] > config_.removal_threshold) mask.push_back(static_cast<int>(m));
+    if (mask.empty()) {
+      std::vector<double> single(d);
+      detail::parallel_for(d, [&](std::size_t m) { single[m] = score_of({static_cast<int>(m)}); });
+      mask.push_back(static_cast<int>(std::max_element(single.begin(), single.end()) - single.begin()));
+    }
+    double latest = score_of(mask);
+    for (int m : all) {
+      if (latest >= 1.0) break;
+      if (std::find(mask.begin(), mask.end(), m) != mask.end()) continue;
+      std::vector<int> vars = mask;
+      vars.push_back(m);
+      std::sort(vars.begin(), vars.end());
+      const double sc = score_of(vars);
+      if (sc - latest > config_.addition_threshold) mask = vars, latest = sc;
+    }
+    std::sort(mask.begin(), mask.end());
+    return mask;
+  }
+
+  // The final model on all data at (c_, gamma_), on distinct points, with Platt's sigmoid from
+  // platt_folds folds of a permutation drawn from rng.
+  void fit_final(detail::SvmCrossValidation& cv, const Points& X, const Labels& y, Rng& rng) {
+    const Index n = X.cols();
+    detail::KernelCache& K = cv.kernel(gamma_);
+    std::vector<Index> cols(static_cast<std::size_t>(n));
+    for (Index i = 0; i < n; ++i) cols[static_cast<std::size_t>(i)] = i;
+    const auto everything = cv.entries(cols);
+    const detail::SubModel model = cv.train(K, everything, c_);
+
+    std::vector<std::size_t> perm(static_cast<std::size_t>(n));
+    for (std::size_t i = 0; i < perm.size(); ++i) perm[i] = i;
+    detail::shuffle(perm, rng);
+    std::vector<double> dec(static_cast<std::size_t>(n), 0.0);
+    const std::size_t l = perm.size(), k = static_cast<std::size_t>(config_.platt_folds);
+    for (std::size_t f = 0; f < k; ++f) {
+      const std::size_t begin = f * l / k, end = (f + 1) * l / k;
+      std::vector<Index> train, test;
+      for (std::size_t r = 0; r < l; ++r) (r >= begin && r < end ? test : train).push_back(static_cast<Index>(perm[r]));
+      if (test.empty()) continue;
+      const detail::SubModel m = cv.train(K, cv.entries(train), c_);
+      std::vector<Index> ids(test.size());
+      for (std::size_t t = 0; t < test.size(); ++t) ids[t] = cv.distinct_id(test[t]);
+      const auto d = detail::sub_decisions(K, m, ids);
+      for (std::size_t t = 0; t < test.size(); ++t) dec[static_cast<std::size_t>(test[t])] = d[t];
+    }
+    std::vector<std::int8_t> labels(static_cast<std::size_t>(n));
+    for (Index i = 0; i < n; ++i) labels[static_cast<std::size_t>(i)] = y(i) == 1 ? 1 : -1;
+    const auto [A, B] = detail::fit_sigmoid(dec, labels);
+
+    svm_ = RbfSvm({.c = c_, .gamma = gamma_, .platt_folds = config_.platt_folds, .cache_mb = config_.cache_mb});
+    const double wp = double(n) / (2.0 * everything.n_pos), wn = double(n) / (2.0 * everything.n_neg);
+    svm_.set_model(cv.distinct_points(), model, c_ * wp, c_ * wn);
+    svm_.set_sigmoid(A, B);
+  }
+
+  PreconditionSvmConfig config_;
+  Index dim_ = 0;
+  std::vector<int> features_;
+  double c_ = 0, gamma_ = 0, cv_score_ = 0;
+  RbfSvm svm_;
+};
+
+}  // namespace dpa::learn

@@ -1,0 +1,97 @@
+#include <dpa/learn/feature_selection.hpp>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <dpa/core/concepts.hpp>
+
+namespace {
+using dpa::Index;
+using dpa::Labels;
+using dpa::Points;
+using dpa::learn::PreconditionSvm;
+
+// A precondition that depends on variables 0 and 2 only (quantised like the game's positions), with
+// 1:5 imbalance; the other variables are uniform noise.
+std::pair<Points, Labels> precondition_problem(Index n, dpa::Rng& rng) {
+  std::uniform_real_distribution<double> u(0, 1);
+  Points X(5, n);
+  Labels y(n);
+  for (Index i = 0; i < n; ++i) {
+    for (Index d = 0; d < 5; ++d) X(d, i) = u(rng);
+    X(0, i) = std::round(X(0, i) * 10) / 10;
+    X(2, i) = std::round(X(2, i) * 4) / 4;
+    y(i) = X(0, i) >= 0.3 && X(0, i) <= 0.6 && X(2, i) >= 0.5;
+  }
+  return {X, y};
+}
+}  // namespace
+
+TEST_CASE("PreconditionSvm selects the variables the precondition depends on", "[feature_selection]") {
+  STATIC_REQUIRE(dpa::check_probabilistic_classifier<PreconditionSvm>());
+  dpa::Rng data_rng(17);
+  auto [X, y] = precondition_problem(600, data_rng);
+  const double positives = y.cast<double>().mean();
+  REQUIRE(positives > 0.05);
+  REQUIRE(positives < 0.3);
+
+  dpa::Rng rng(1);
+  PreconditionSvm fast({.coarse_samples = 400});
+  fast.fit(X, y, rng);
+  CHECK(fast.features() == std::vector<int>{0, 2});
+  CHECK(fast.cv_balanced_accuracy() > 0.95);
+  CHECK(fast.classifier().support_vectors().rows() == 2);
+
+  // Probabilities on fresh states: high inside the region, low outside, one per column.
+  dpa::Rng test_rng(3);
+  auto [T, t] = precondition_problem(400, test_rng);
+  Eigen::VectorXd p = fast.probabilities(T);
+  REQUIRE(p.size() == 400);
+  double right = 0;
+  for (Index k = 0; k < 400; ++k) {
+    CHECK(p(k) >= 0);
+    CHECK(p(k) <= 1);
+    right += (p(k) > 0.5) == (t(k) == 1);
+    if (k < 5) CHECK(fast.probability(dpa::State(T.col(k))) == Approx(p(k)).margin(1e-12));
+  }
+  CHECK(right / 400 > 0.95);
+
+  // The exhaustive search (all data, the full grid, cold starts) agrees.
+  dpa::Rng rng2(1);
+  PreconditionSvm exhaustive({.coarse_samples = 0, .coarse_stride = 1, .warm_start = false});
+  exhaustive.fit(X, y, rng2);
+  CHECK(exhaustive.features() == fast.features());
+  CHECK(std::abs(exhaustive.cv_balanced_accuracy() - fast.cv_balanced_accuracy()) <= 0.01);
+
+  // Same seed, same model.
+  dpa::Rng rng3(1);
+  PreconditionSvm again({.coarse_samples = 400});
+  again.fit(X, y, rng3);
+  CHECK(again.c() == fast.c());
+  CHECK(again.gamma() == fast.gamma());
+  CHECK(again.probabilities(T) == p);
+}
+
+TEST_CASE("PreconditionSvm without selection uses every variable; bad input", "[feature_selection]") {
+  dpa::Rng data_rng(2);
+  auto [X, y] = precondition_problem(150, data_rng);
+  dpa::Rng rng(1);
+  PreconditionSvm all({.select_features = false});
+  all.fit(X, y, rng);
+  CHECK(all.features() == std::vector<int>{0, 1, 2, 3, 4});
+  CHECK(all.cv_balanced_accuracy() > 0.5);
+  CHECK_THROWS_WITH(all.probability(dpa::State::Zero(3)), Catch::Contains("dimension 3"));
+
+  PreconditionSvm svm;
+  CHECK_THROWS_WITH(svm.probabilities(X), Catch::Contains("before fit"));
+  CHECK_THROWS_WITH(svm.fit(X, Labels::Zero(150), rng), Catch::Contains("single class"));
+  CHECK_THROWS_WITH(svm.fit(X, Labels::Zero(10), rng), Catch::Contains("10 labels for 150 points"));
+  Points nan = X;
+  nan(0, 0) = std::nan("");
+  CHECK_THROWS_WITH(svm.fit(nan, y, rng), Catch::Contains("NaN"));
+  CHECK_THROWS_AS(PreconditionSvm({.c_grid = {}}), dpa::Error);
+  CHECK_THROWS_AS(PreconditionSvm({.folds = 1}), dpa::Error);
+}
