@@ -2,6 +2,7 @@
 // simulator + external planner round trip (target: parse + plan under 5 ms for the reference problem).
 #include <benchmark/benchmark.h>
 
+#include <cstdlib>
 #include <fstream>
 #include <iterator>
 
@@ -111,5 +112,30 @@ static void BM_SimulateReferencePlan(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * 1000);
 }
 BENCHMARK(BM_SimulateReferencePlan)->Unit(benchmark::kMillisecond);
+
+// Any other model, e.g. the abstraction's own output (examples/abstract writes domain.ppddl and
+// problem.ppddl): set DPA_PLAN_DOMAIN and DPA_PLAN_PROBLEM to the two files. Arg as in BM_PlanReference.
+static void BM_PlanGivenModel(benchmark::State& state) {
+  const char* d = std::getenv("DPA_PLAN_DOMAIN");
+  const char* p = std::getenv("DPA_PLAN_PROBLEM");
+  if (!d || !p) {
+    state.SkipWithError("set DPA_PLAN_DOMAIN and DPA_PLAN_PROBLEM to plan in another model");
+    return;
+  }
+  auto domain = dpa::ppddl::read_domain(d);
+  auto problem = dpa::ppddl::read_problem(p, &domain);
+  auto task = dpa::planning::compile(domain, problem);
+  auto planner = planner_for(state.range(0));
+  std::size_t length = 0;
+  for (auto _ : state) {
+    auto plan = planner.solve(task, {});
+    length = plan ? plan->size() : 0;
+    benchmark::DoNotOptimize(length);
+  }
+  state.counters["plan_length"] = static_cast<double>(length);
+  state.counters["expanded"] = static_cast<double>(planner.last_stats().expanded);
+  state.counters["actions"] = static_cast<double>(task.action_count());
+}
+BENCHMARK(BM_PlanGivenModel)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

@@ -1,6 +1,8 @@
 #include <dpa/planning/search.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 
 #include <catch2/catch.hpp>
 
@@ -49,6 +51,22 @@ TEST_CASE("On the reference model the A* plan is optimal, checked by breadth-fir
   CHECK(plan->probability > 0);
   CHECK(plan->probability <= 1);
 
+  SECTION("the plan makes sense in the Treasure Game") {
+    // It leaves the top ladder first; the key goes in the bag (symbol_28) before the bolt opens
+    // (symbol_1, "bolt locked", is deleted): skills-to-symbols.md section 8.2 names both symbols.
+    CHECK(plan->options.front() == 3);  // down_ladder_option
+    auto first_step = [&](const std::string& fact, bool added) {
+      int f = task.fact(fact);
+      for (std::size_t k = 0; k < plan->size(); ++k) {
+        const auto& o = task.actions[plan->actions[k]].outcomes[plan->outcomes[k]];
+        const auto& list = added ? o.add : o.del;
+        if (std::find(list.begin(), list.end(), f) != list.end()) return k;
+      }
+      return plan->size();
+    };
+    CHECK(first_step("symbol_28", true) < first_step("symbol_1", false));
+    CHECK(first_step("symbol_1", false) < plan->size());
+  }
   SECTION("the satisficing plans are valid and no shorter than the optimum") {
     for (auto planner : {pl::DeterminizedAStar::fast(), pl::DeterminizedAStar::weighted(3.0, pl::Heuristic::h_add),
                          pl::DeterminizedAStar::weighted(2.0, pl::Heuristic::h_ff)}) {

@@ -60,7 +60,21 @@ public:
   Reader(std::string_view text, std::string source) : text_(text), source_(std::move(source)) {}
 
   [[noreturn]] void error(std::size_t line, std::size_t column, const std::string& what) const {
-    fail("{}:{}:{}: {}", source_, line, column, what);
+    fail("{}:{}:{}: {}", source_, line, column, printable(what));
+  }
+
+  // Messages quote the input; bytes a terminal would mangle (a NUL, escape codes) print as \xHH.
+  static std::string printable(std::string_view text) {
+    std::string out;
+    out.reserve(text.size());
+    for (char c : text) {
+      auto u = static_cast<unsigned char>(c);
+      if (u < 0x20 || u >= 0x7f)
+        out += fmt::format("\\x{:02x}", u);
+      else
+        out += c;
+    }
+    return out;
   }
   [[noreturn]] void error(const Node& at, const std::string& what) const { error(at.line, at.column, what); }
 
@@ -204,6 +218,10 @@ public:
     if (!node.is_list) error(node, fmt::format("{}: expected '(predicate)', found '{}'", context, node.atom));
     if (node.items.empty()) error(node, fmt::format("{}: empty '()' where a '(predicate)' belongs", context));
     if (node.items.front().is_list) error(node, fmt::format("{}: expected a predicate name after '('", context));
+    if (predicates_ && node.items.size() == 1) {  // the common case, without building messages
+      auto it = predicates_->find(lowered(node.items.front().atom));
+      if (it != predicates_->end()) return it->second;
+    }
     if (auto what = unsupported_construct(head(node)))
       error(node, fmt::format("{}: {} are not supported", context, *what));
     if (node.items.size() > 1)
@@ -287,7 +305,13 @@ public:
     auto h = head(node);
     if (iequals(h, "and")) {
       Distribution result{Outcome{}};
-      for (std::size_t i = 1; i < node.items.size(); ++i) result = product(result, effect(node.items[i], context), node.items[i]);
+      for (std::size_t i = 1; i < node.items.size(); ++i) {
+        Distribution part = effect(node.items[i], context);
+        if (part.size() == 1 && part.front().probability == 1)
+          merge_into(result, part.front());  // a plain literal or reward: no product needed
+        else
+          result = product(result, part, node.items[i]);
+      }
       return result;
     }
     if (iequals(h, "probabilistic")) {
@@ -342,6 +366,14 @@ public:
   void check_size(std::size_t n, const Node& at) const {
     if (n > max_outcomes_per_action)
       error(at, fmt::format("the effect expands to more than {} outcomes", max_outcomes_per_action));
+  }
+
+  static void merge_into(Distribution& into, const Outcome& y) {
+    for (auto& o : into) {
+      o.add.insert(o.add.end(), y.add.begin(), y.add.end());
+      o.del.insert(o.del.end(), y.del.begin(), y.del.end());
+      if (y.reward) o.reward = o.reward.value_or(0) + *y.reward;
+    }
   }
 
   Distribution product(const Distribution& a, const Distribution& b, const Node& at) const {
