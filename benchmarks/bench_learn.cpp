@@ -13,6 +13,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -208,6 +209,36 @@ void BM_SvmFit_libsvm(benchmark::State& state) {
   state.SetLabel(state.range(1) == 0 ? "C=1 gamma=4" : "C=15 gamma=20");
 }
 BENCHMARK(BM_SvmFit_libsvm)->ArgsProduct({{2000, 10000}, {0, 1}})->Unit(benchmark::kMillisecond);
+#endif
+
+#ifdef DPA_BENCH_PRECONDITION
+// The whole precondition model selection of the largest go_left partition: variable selection, the
+// (C, gamma) grid with 3 folds, then the Platt-calibrated fit. Arg 0: dpa's default (fast) search;
+// arg 1: the exhaustive search (all data, full grid, cold starts) that the fast one is held against.
+void BM_PreconditionModelSelection(benchmark::State& state) {
+  const auto* sets = reference_sets(state);
+  if (!sets) return;
+  const bool exhaustive = state.range(0) == 1;
+  dpa::learn::PreconditionSvmConfig config;
+  if (exhaustive) config.coarse_samples = 0, config.coarse_stride = 1, config.warm_start = false;
+  std::string features;
+  double accuracy = 0, c = 0, gamma = 0;
+  for (auto _ : state) {
+    dpa::Rng rng(0);
+    dpa::learn::PreconditionSvm svm(config);
+    svm.fit(sets->precondition_X, sets->precondition_y, rng);
+    accuracy = svm.cv_balanced_accuracy(), c = svm.c(), gamma = svm.gamma();
+    features.clear();
+    for (int f : svm.features()) features += (features.empty() ? "" : ",") + std::to_string(f);
+  }
+  state.counters["cv_bal_acc"] = accuracy;
+  state.counters["C"] = c;
+  state.counters["gamma"] = gamma;
+  state.SetLabel((exhaustive ? "exhaustive, features {" : "fast, features {") + features + "}");
+}
+// CPU time here is the whole process's (both OpenMP threads); wall time is "Time".
+BENCHMARK(BM_PreconditionModelSelection)->Arg(0)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PreconditionModelSelection)->Arg(1)->Iterations(1)->MeasureProcessCPUTime()->UseRealTime()->Unit(benchmark::kMillisecond);
 #endif
 
 void BM_KdeBandwidthCv(benchmark::State& state) {

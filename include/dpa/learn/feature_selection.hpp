@@ -37,7 +37,7 @@ struct PreconditionSvmConfig {
   // How the search is made fast. The exhaustive search of the reference is coarse_samples = 0,
   // coarse_stride = 1, warm_start = false; the defaults keep its cross-validated balanced accuracy
   // within 0.01 on the reference data (benchmarks/bench_learn.cpp measures both).
-  Index coarse_samples = 1000;  // stratified subsample for the all-variable search and the selection (0 = all)
+  Index coarse_samples = 500;  // stratified subsample for the all-variable search and the selection (0 = all)
   int coarse_stride = 3;        // the all-variable search uses every k-th value of each grid
   bool warm_start = true;       // start each C from the solution of the previous C (same gamma, same fold)
   double tolerance = 1e-3;
@@ -181,30 +181,65 @@ struct GridChoice {
   int evaluated = 0;
 };
 
-// The (C, gamma) grid in the reference's order (C outer, gamma inner; ties to the first point). Each C
-// row is scored in parallel over gamma; the search stops after a row that reaches balanced accuracy 1,
-// which no later point can beat.
-inline GridChoice grid_search_svm(SvmCrossValidation& cv, const std::vector<double>& cs,
-                                  const std::vector<double>& gammas, bool warm_start) {
-  for (double g : gammas) cv.kernel(g);  // create the caches before the threads share the map
-  std::vector<SvmCrossValidation::Warm> warm(gammas.size());
-  GridChoice best;
-  for (double c : cs) {
-    std::vector<double> row(gammas.size());
-    parallel_for(gammas.size(), [&](std::size_t g) { row[g] = cv.score(c, gammas[g], warm_start ? &warm[g] : nullptr); });
-    for (std::size_t g = 0; g < gammas.size(); ++g) {
-      ++best.evaluated;
-      if (row[g] > best.score) best.score = row[g], best.c = c, best.gamma = gammas[g];
+// Scores of grid points, keyed by (C index, gamma index): the map's order is the reference's order
+// (C outer, gamma inner), in which ties go to the first point.
+using GridScores = std::map<std::pair<std::size_t, std::size_t>, double>;
+
+// Scores the sub-grid cis x gis that `scores` lacks, row by row in C order, each row in parallel over
+// gamma (with warm starts along C per gamma). Stops after a row that reaches balanced accuracy 1, which
+// no later point can beat.
+inline void score_grid(SvmCrossValidation& cv, const std::vector<double>& cs, const std::vector<double>& gammas,
+                       const std::vector<std::size_t>& cis, const std::vector<std::size_t>& gis, bool warm_start,
+                       GridScores& scores) {
+  for (std::size_t g : gis) cv.kernel(gammas[g]);  // create the caches before the threads share the map
+  std::vector<SvmCrossValidation::Warm> warm(gis.size());
+  for (std::size_t ci : cis) {
+    std::vector<double> row(gis.size(), -1);
+    parallel_for(gis.size(), [&](std::size_t k) {
+      if (scores.count({ci, gis[k]})) return;
+      row[k] = cv.score(cs[ci], gammas[gis[k]], warm_start ? &warm[k] : nullptr);
+    });
+    bool perfect = false;
+    for (std::size_t k = 0; k < gis.size(); ++k) {
+      if (row[k] >= 0) scores[{ci, gis[k]}] = row[k];
+      perfect = perfect || scores[{ci, gis[k]}] >= 1.0;
     }
-    if (best.score >= 1.0) break;
+    if (perfect) break;
+  }
+}
+
+inline GridChoice best_of(const GridScores& scores, const std::vector<double>& cs, const std::vector<double>& gammas) {
+  GridChoice best;
+  for (const auto& [key, s] : scores) {
+    ++best.evaluated;
+    if (s > best.score) best.score = s, best.c = cs[key.first], best.gamma = gammas[key.second];
   }
   return best;
 }
 
-inline std::vector<double> every_kth(const std::vector<double>& v, int k) {
-  std::vector<double> out;
-  for (std::size_t i = 0; i < v.size(); i += static_cast<std::size_t>(std::max(k, 1))) out.push_back(v[i]);
+inline std::vector<std::size_t> index_range(std::size_t from, std::size_t to, std::size_t step) {
+  std::vector<std::size_t> out;
+  for (std::size_t i = from; i <= to; i += step) out.push_back(i);
   return out;
+}
+
+// The (C, gamma) grid search. stride 1: every point. stride s > 1: every s-th value of each grid, then,
+// when `refine`, every point within s-1 steps of the best of those (the balanced-accuracy surface is
+// smooth in log C and gamma, so the optimum lies near the best coarse point).
+inline GridChoice grid_search_svm(SvmCrossValidation& cv, const std::vector<double>& cs,
+                                  const std::vector<double>& gammas, int stride, bool refine, bool warm_start) {
+  const std::size_t s = static_cast<std::size_t>(std::max(stride, 1));
+  GridScores scores;
+  score_grid(cv, cs, gammas, index_range(0, cs.size() - 1, s), index_range(0, gammas.size() - 1, s), warm_start, scores);
+  if (s > 1 && refine) {
+    const auto coarse = best_of(scores, cs, gammas);
+    const auto ci = static_cast<std::size_t>(std::find(cs.begin(), cs.end(), coarse.c) - cs.begin());
+    const auto gi = static_cast<std::size_t>(std::find(gammas.begin(), gammas.end(), coarse.gamma) - gammas.begin());
+    score_grid(cv, cs, gammas, index_range(ci >= s - 1 ? ci - (s - 1) : 0, std::min(cs.size() - 1, ci + s - 1), 1),
+               index_range(gi >= s - 1 ? gi - (s - 1) : 0, std::min(gammas.size() - 1, gi + s - 1), 1), warm_start,
+               scores);
+  }
+  return best_of(scores, cs, gammas);
 }
 
 }  // namespace detail
@@ -248,7 +283,8 @@ public:
     }
 
     detail::SvmCrossValidation cv(X, y, features_, config_.folds, config_);
-    const auto choice = detail::grid_search_svm(cv, config_.c_grid, config_.gamma_grid, config_.warm_start);
+    const auto choice = detail::grid_search_svm(cv, config_.c_grid, config_.gamma_grid, config_.coarse_stride, true,
+                                                config_.warm_start);
     c_ = choice.c, gamma_ = choice.gamma, cv_score_ = choice.score;
     fit_final(cv, X, y, rng);
   }
@@ -318,9 +354,8 @@ private:
   // addition_threshold (stopping at a perfect score).
   std::vector<int> select(const Points& X, const Labels& y, const std::vector<int>& all) {
     detail::SvmCrossValidation full(X, y, all, config_.folds, config_);
-    const auto coarse = detail::grid_search_svm(full, detail::every_kth(config_.c_grid, config_.coarse_stride),
-                                                detail::every_kth(config_.gamma_grid, config_.coarse_stride),
-                                                config_.warm_start);
+    const auto coarse = detail::grid_search_svm(full, config_.c_grid, config_.gamma_grid, config_.coarse_stride,
+                                                false, config_.warm_start);
     const double total = coarse.score, c = coarse.c, gamma = coarse.gamma;
     auto score_of = [&](const std::vector<int>& vars) {
       detail::SvmCrossValidation cv(X, y, vars, config_.folds, config_);
