@@ -28,10 +28,7 @@
 #include "dpa/core/error.hpp"
 #include "dpa/core/types.hpp"
 #include "dpa/learn/dbscan.hpp"
-#if __has_include("dpa/learn/feature_selection.hpp")
 #include "dpa/learn/feature_selection.hpp"
-#define DPA_ABSTRACTION_HAVE_SVM 1
-#endif
 #include "dpa/learn/kde.hpp"
 #include "dpa/ppddl/ast.hpp"
 
@@ -384,16 +381,12 @@ private:
   Clusterer clusterer_;
 };
 
-#ifdef DPA_ABSTRACTION_HAVE_SVM
 using Abstraction = AbstractionType<learn::PreconditionSvm, learn::GaussianKde, learn::Dbscan>;
-#endif
 
 }  // namespace dpa::abstraction
 
 namespace dpa {
-#ifdef DPA_ABSTRACTION_HAVE_SVM
 using abstraction::Abstraction;
-#endif
 using abstraction::AbstractionConfig;
 using abstraction::AbstractionType;
 using abstraction::SymbolicModel;

@@ -1,0 +1,199 @@
+// abstract: dataset -> PPDDL. Reads a transitions and an initiation CSV, runs the skills-to-symbols
+// abstraction and writes domain.ppddl, problem.ppddl and model.txt (symbols with factor, sample
+// mean and spread; operators with partition and probabilities), optionally SVG pictures of symbols.
+//   abstract transitions.csv initiation.csv --out DIR [--seed N] [--threads N]
+//            [--option-names a,b,...] [--domain-name NAME] [--svg DIR] [--svg-vars i,j]
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include <dpa/abstraction/abstraction.hpp>
+#include <dpa/core/csv.hpp>
+#include <dpa/ppddl/writer.hpp>
+
+namespace {
+
+using Model = dpa::Abstraction::Model;
+
+std::string vars_text(const dpa::Mask& m) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < m.size(); ++i) out += fmt::format("{}{}", i ? "," : "", m[i]);
+  return out + "]";
+}
+
+void write_file(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  if (!out) throw dpa::Error(fmt::format("abstract: cannot write {}", path.string()));
+}
+
+std::string model_text(const Model& m) {
+  std::string out;
+  out += fmt::format("factors {}\n", m.factors().size());
+  for (std::size_t f = 0; f < m.factors().size(); ++f)
+    out += fmt::format("  factor {} variables {} symbols {}\n", f, vars_text(m.factors()[f]),
+                       m.vocabulary().on_factor(static_cast<int>(f)).size());
+  out += fmt::format("symbols {}\n", m.symbol_count());
+  for (std::size_t s = 0; s < m.symbol_count(); ++s) {
+    const auto& y = m.symbol(static_cast<int>(s));
+    const auto& X = y.samples();
+    const dpa::State spread = ((X.colwise() - y.mean()).array().square().rowwise().mean()).sqrt();
+    out += fmt::format("  symbol_{} factor {} variables {} mean", s, y.factor(), vars_text(y.variables()));
+    for (dpa::Index v = 0; v < y.mean().size(); ++v) out += fmt::format(" {:.4f}", y.mean()(v));
+    out += " sd";
+    for (dpa::Index v = 0; v < spread.size(); ++v) out += fmt::format(" {:.4f}", spread(v));
+    out += y.is_start() ? " start\n" : "\n";
+  }
+  out += fmt::format("partitions {}\n", m.partitions().size());
+  for (std::size_t p = 0; p < m.partitions().size(); ++p) {
+    const auto& part = m.partitions()[p];
+    const auto& pre = m.precondition(p);
+    out += fmt::format("  partition {} option {} ({}) index {} rows {} precondition {} (+{} / -{})\n", p, part.option,
+                       m.option_name(part.option), part.index, part.size(),
+                       pre.is_always() ? std::string("always") : vars_text(pre.mask()), pre.positives(), pre.negatives());
+    for (std::size_t j = 0; j < part.outcomes.size(); ++j) {
+      const auto& e = m.effects(p)[j];
+      std::string adds;
+      for (int s : m.add_list(p, j)) adds += fmt::format(" symbol_{}", s);
+      out += fmt::format("    outcome {} mask {} probability {:.4f} reward {:.2f} rows {} adds{}\n", j, vars_text(e.mask),
+                         e.probability, e.reward, e.rows, adds);
+    }
+  }
+  out += fmt::format("actions {}\n", m.actions().size());
+  for (std::size_t k = 0; k < m.actions().size(); ++k) {
+    const auto& a = m.action(k);
+    out += fmt::format("  {} partition {} score {:.4f} outcomes", m.action_name(k), a.partition, a.score);
+    for (const auto& o : a.outcomes) out += o.failure() ? fmt::format(" fail:{:.4f}", o.probability) : fmt::format(" {}:{:.4f}", o.outcome, o.probability);
+    out += "\n";
+  }
+  if (m.goal_symbols()) {
+    out += "goal";
+    for (int s : m.goal()->symbols) out += fmt::format(" symbol_{}", s);
+    out += fmt::format(" score {:.4f}\n", m.goal()->score);
+  } else {
+    out += "goal none\n";
+  }
+  return out;
+}
+
+// One symbol's samples in the plane of state variables (a, b): a variable of the symbol's factor
+// takes the samples, the other axis spreads them evenly (the symbol says nothing about it).
+std::string symbol_svg_body(const Model& m, int id, int a, int b, double x0, double y0, double size,
+                            const std::array<double, 4>& range) {
+  const auto& y = m.symbol(id);
+  const auto& vars = y.variables();
+  auto at = [&](int v) { return static_cast<int>(std::find(vars.begin(), vars.end(), v) - vars.begin()); };
+  const int ia = at(a), ib = at(b);
+  const bool has_a = ia < static_cast<int>(vars.size()), has_b = ib < static_cast<int>(vars.size());
+  std::string out = fmt::format("<rect x='{}' y='{}' width='{}' height='{}' fill='white' stroke='#888'/>\n", x0, y0, size, size);
+  out += fmt::format("<text x='{}' y='{}' font-size='{}' font-family='sans-serif'>symbol_{} {}</text>\n", x0 + 4, y0 + 14,
+                     size / 16, id, vars_text(vars));
+  if (!has_a && !has_b) return out;
+  const auto& X = y.samples();
+  for (dpa::Index i = 0; i < X.cols(); ++i) {
+    const double t = (static_cast<double>(i) + 0.5) / static_cast<double>(X.cols());
+    const double u = has_a ? (X(ia, i) - range[0]) / (range[1] - range[0]) : t;
+    const double w = has_b ? (X(ib, i) - range[2]) / (range[3] - range[2]) : t;
+    out += fmt::format("<circle cx='{:.2f}' cy='{:.2f}' r='{:.2f}' fill='#c33' fill-opacity='0.5'/>\n", x0 + u * size,
+                       y0 + w * size, size / 100);
+  }
+  return out;
+}
+
+void write_svgs(const Model& m, const dpa::TransitionData& td, const std::filesystem::path& dir, int a, int b) {
+  if (a < 0 || b < 0 || a >= td.state_dim() || b >= td.state_dim())
+    throw dpa::Error(fmt::format("abstract: --svg-vars {},{} outside the state dimension {}", a, b, td.state_dim()));
+  std::filesystem::create_directories(dir);
+  const auto S = td.states();
+  std::array<double, 4> range{S.row(a).minCoeff(), S.row(a).maxCoeff(), S.row(b).minCoeff(), S.row(b).maxCoeff()};
+  for (int k : {0, 2})
+    if (range[static_cast<std::size_t>(k + 1)] - range[static_cast<std::size_t>(k)] < 1e-9) range[static_cast<std::size_t>(k + 1)] += 1;
+  const double size = 300;
+  const int n = static_cast<int>(m.symbol_count());
+  const int cols = std::max(1, static_cast<int>(std::ceil(std::sqrt(n))));
+  std::string sheet = fmt::format("<svg xmlns='http://www.w3.org/2000/svg' width='{}' height='{}'>\n", cols * size,
+                                  ((n + cols - 1) / cols) * size);
+  for (int id = 0; id < n; ++id) {
+    write_file(dir / fmt::format("symbol_{}.svg", id),
+               fmt::format("<svg xmlns='http://www.w3.org/2000/svg' width='{0}' height='{0}'>\n{1}</svg>\n", size,
+                           symbol_svg_body(m, id, a, b, 0, 0, size, range)));
+    sheet += symbol_svg_body(m, id, a, b, (id % cols) * size, (id / cols) * size, size, range);
+  }
+  write_file(dir / "symbols.svg", sheet + "</svg>\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"abstract: learn a PPDDL domain and problem from transition and initiation data"};
+  std::string transitions_path, initiation_path, out_dir, svg_dir, domain_name = "TreasureGame";
+  std::uint64_t seed = 0;
+  int threads = 0;
+  std::vector<std::string> option_names;
+  std::vector<int> svg_vars{0, 1};
+  app.add_option("transitions", transitions_path, "transitions CSV")->required()->check(CLI::ExistingFile);
+  app.add_option("initiation", initiation_path, "initiation CSV")->required()->check(CLI::ExistingFile);
+  app.add_option("--out", out_dir, "output folder (domain.ppddl, problem.ppddl, model.txt)")->required();
+  app.add_option("--seed", seed, "random seed (the same seed gives the same files)");
+  app.add_option("--threads", threads, "OpenMP threads (0 = default)");
+  app.add_option("--option-names", option_names, "PPDDL names of the options by id")->delimiter(',');
+  app.add_option("--domain-name", domain_name, "the PPDDL domain name");
+  app.add_option("--svg", svg_dir, "write a picture of each symbol's samples (and symbols.svg with all) here");
+  app.add_option("--svg-vars", svg_vars, "the two state variables of the pictures")->delimiter(',')->expected(2);
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    dpa::abstraction::Stopwatch total;
+    auto data = dpa::csv::read_dataset(transitions_path, initiation_path);
+    fmt::print("read {} transitions, {} initiation rows, {} episodes in {:.2f} s\n", data.transitions.size(),
+               data.initiation.size(), data.transitions.initial_states().cols(), total.seconds());
+    dpa::AbstractionConfig config;
+    config.threads = threads;
+    config.domain_name = domain_name;
+    config.option_names = option_names;
+    config.progress = [](std::string_view stage, double s) {
+      fmt::print("  {:<13} {:7.2f} s\n", stage, s);
+      std::fflush(stdout);
+    };
+    dpa::Rng rng(seed);
+    const auto model = dpa::Abstraction(config).build(data.initiation, data.transitions, rng);
+    const auto& r = model.report();
+
+    std::filesystem::create_directories(out_dir);
+    const std::filesystem::path out(out_dir);
+    dpa::ppddl::write_domain(model.domain(), out / "domain.ppddl");
+    if (model.goal_symbols())
+      dpa::ppddl::write_problem(model.problem(), out / "problem.ppddl");
+    else
+      fmt::print("no goal symbols found: problem.ppddl not written\n");
+    write_file(out / "model.txt", model_text(model));
+    if (!svg_dir.empty()) write_svgs(model, data.transitions, svg_dir, svg_vars.at(0), svg_vars.at(1));
+
+    const auto& ps = r.partition;
+    if (ps.empty_mask_rows || ps.noise_rows || ps.tiny_pieces)
+      fmt::print("partitioning: {} empty-mask rows dropped; {} noise rows ({} attached, {} dropped); {} tiny pieces ({} attached)\n",
+                 ps.empty_mask_rows, ps.noise_rows, ps.noise_attached, ps.noise_dropped, ps.tiny_pieces, ps.tiny_attached);
+    fmt::print("grounding: {} candidate symbols, {} pruned, {} conjunctions scored{}\n", r.grounding.candidates,
+               r.grounding.pruned, r.grounding.scored,
+               r.partitions_with_beam.empty() ? "" : fmt::format(", beam search in {} partitions", r.partitions_with_beam.size()));
+    for (int p : r.partitions_without_actions)
+      fmt::print("warning: no action for option {} partition {}\n", model.partitions()[static_cast<std::size_t>(p)].option,
+                 model.partitions()[static_cast<std::size_t>(p)].index);
+    fmt::print("summary: {} partitions, {} factors, {} symbols, {} actions, goal {}; build {:.2f} s, total {:.2f} s\n",
+               model.partitions().size(), model.factors().size(), model.symbol_count(), model.actions().size(),
+               model.goal_symbols() ? "found" : "none", r.seconds.total, total.seconds());
+    fmt::print("wrote {}\n", (out / "domain.ppddl").string());
+  } catch (const dpa::Error& e) {
+    std::fprintf(stderr, "abstract: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
