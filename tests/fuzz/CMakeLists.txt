@@ -1,7 +1,8 @@
 # The PPDDL parser under hostile input. Always: a ctest that runs the parser over the broken files
 # in tests/ppddl/corpus (each must be refused with a positioned dpa::Error) and the reference files
 # through the fuzz target's write/parse fixed-point check. With DPA_BUILD_FUZZERS and clang: the
-# libFuzzer target itself (run: dpa_fuzz_ppddl_parser ../tests/ppddl/corpus).
+# libFuzzer target itself. Run it with a scratch folder first (libFuzzer writes new inputs into the
+# first folder): dpa_fuzz_ppddl_parser /tmp/ppddl-fuzz <source>/tests/ppddl/corpus
 add_executable(dpa_ppddl_corpus ppddl_parser_fuzz.cpp corpus_main.cpp)
 target_link_libraries(dpa_ppddl_corpus PRIVATE dpa::dpa dpa_warnings)
 

@@ -3,9 +3,10 @@
 // the relaxation, which only makes the estimates smaller, so h_max stays admissible.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
+#include <functional>
 #include <limits>
-#include <queue>
 #include <utility>
 #include <vector>
 
@@ -45,6 +46,8 @@ public:
     needed_by_.assign(facts, {});
     unmet_initial_.assign(ops.size(), 0);
     for (std::size_t i = 0; i < ops.size(); ++i) {
+      // An op that adds nothing (the failure outcome) cannot help in the relaxation: leave it out.
+      if (task.actions[ops[i].action].outcomes[ops[i].outcome].add.empty()) continue;
       const auto& pre = task.actions[ops[i].action].pre_pos;
       unmet_initial_[i] = static_cast<int>(pre.size());
       for (int f : pre) needed_by_[static_cast<std::size_t>(f)].push_back(static_cast<int>(i));
@@ -86,11 +89,15 @@ private:
     std::fill(supporter_.begin(), supporter_.end(), -1);
     std::copy(unmet_initial_.begin(), unmet_initial_.end(), unmet_.begin());
     std::fill(op_cost_.begin(), op_cost_.end(), 0.0);
-    Queue queue;
+    queue_.clear();  // a binary heap kept across calls, so an evaluation allocates nothing
+    auto push = [&](double c, int f) {
+      queue_.emplace_back(c, f);
+      std::push_heap(queue_.begin(), queue_.end(), std::greater<>{});
+    };
     for (std::size_t f = 0; f < task_.fact_count(); ++f)
       if (Task::test(s, static_cast<int>(f))) {
         fact_cost_[f] = 0;
-        queue.emplace(0.0, static_cast<int>(f));
+        push(0.0, static_cast<int>(f));
       }
     auto fire = [&](int i) {
       const auto& op = ops_[static_cast<std::size_t>(i)];
@@ -100,22 +107,23 @@ private:
         if (c < fact_cost_[fu]) {
           fact_cost_[fu] = c;
           supporter_[fu] = i;
-          queue.emplace(c, f);
+          push(c, f);
         }
       }
     };
     for (int i : free_ops_) fire(i);
     std::size_t goals_left = task_.goal_pos.size();
-    std::vector<char> goal_done;  // stops the sweep once every goal fact is final
-    goal_done.assign(task_.fact_count(), 0);
-    for (int g : task_.goal_pos) goal_done[static_cast<std::size_t>(g)] = 1;
-    while (!queue.empty() && goals_left > 0) {
-      auto [c, f] = queue.top();
-      queue.pop();
+    // The sweep stops once every goal fact is final (1 = goal not yet final, 2 = final).
+    goal_done_.assign(task_.fact_count(), 0);
+    for (int g : task_.goal_pos) goal_done_[static_cast<std::size_t>(g)] = 1;
+    while (!queue_.empty() && goals_left > 0) {
+      std::pop_heap(queue_.begin(), queue_.end(), std::greater<>{});
+      auto [c, f] = queue_.back();
+      queue_.pop_back();
       auto fu = static_cast<std::size_t>(f);
       if (c > fact_cost_[fu]) continue;  // stale entry
-      if (goal_done[fu] == 1) {
-        goal_done[fu] = 2;
+      if (goal_done_[fu] == 1) {
+        goal_done_[fu] = 2;
         --goals_left;
       }
       for (int i : needed_by_[fu]) {
@@ -166,7 +174,6 @@ private:
   }
 
   using Entry = std::pair<double, int>;
-  using Queue = std::priority_queue<Entry, std::vector<Entry>, std::greater<>>;
 
   const Task& task_;
   const std::vector<DeterministicOp>& ops_;
@@ -174,7 +181,8 @@ private:
   std::vector<std::vector<int>> needed_by_;
   std::vector<int> unmet_initial_, unmet_, free_ops_, supporter_;
   std::vector<double> fact_cost_, op_cost_;
-  std::vector<char> in_plan_;
+  std::vector<char> in_plan_, goal_done_;
+  std::vector<Entry> queue_;
   double min_cost_ = -1;
 };
 
