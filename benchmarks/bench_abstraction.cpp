@@ -3,6 +3,10 @@
 // its per-stage wall times as counters (seconds).
 #include <optional>
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 #include <benchmark/benchmark.h>
 
 #include <dpa/abstraction/abstraction.hpp>
@@ -12,7 +16,17 @@
 
 namespace {
 
+// Every parallel loop, the learners' included, runs with the benchmark's thread count.
+void set_threads(benchmark::State& state) {
+#ifdef _OPENMP
+  omp_set_num_threads(static_cast<int>(state.range(0)));
+#else
+  (void)state;
+#endif
+}
+
 const dpa::csv::Dataset* dataset(benchmark::State& state) {
+  set_threads(state);
   static std::optional<dpa::csv::Dataset> data;
   if (!data) {
     auto dir = dpa::bench::treasure_game_data(state);

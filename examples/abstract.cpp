@@ -12,6 +12,10 @@
 #include <string>
 #include <vector>
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
@@ -150,6 +154,9 @@ int main(int argc, char** argv) {
   app.add_option("--svg-vars", svg_vars, "the two state variables of the pictures")->delimiter(',')->expected(2);
   CLI11_PARSE(app, argc, argv);
 
+#ifdef _OPENMP
+  if (threads > 0) omp_set_num_threads(threads);  // the learners' own parallel loops too
+#endif
   try {
     dpa::abstraction::Stopwatch total;
     auto data = dpa::csv::read_dataset(transitions_path, initiation_path);

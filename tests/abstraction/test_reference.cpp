@@ -46,110 +46,101 @@ const Reference* reference() {
 
 }  // namespace
 
-TEST_CASE("reference: partitions and factors have the published structure", "[abstraction][reference]") {
+// One test case with sections, so that ctest (one process per test case) builds the shared model once.
+TEST_CASE("reference: the Treasure Game run", "[abstraction][reference]") {
   const auto* ref = reference();
   if (!ref) return;
-  const auto& m = ref->model;
-  const auto n = m.partitions().size();
-  CHECK(n >= 35);
-  CHECK(n <= 50);
-  std::vector<int> per_option(9, 0);
-  for (const auto& p : m.partitions()) ++per_option.at(static_cast<std::size_t>(p.option));
-  CHECK(per_option == std::vector<int>{7, 8, 3, 3, 5, 5, 2, 2, 5});  // the reference partitioner's counts
-  CHECK(m.report().partition.noise_dropped == 0);
+  SECTION("partitions and factors have the published structure") {
+    const auto& m = ref->model;
+    const auto n = m.partitions().size();
+    CHECK(n >= 35);
+    CHECK(n <= 50);
+    std::vector<int> per_option(9, 0);
+    for (const auto& p : m.partitions()) ++per_option.at(static_cast<std::size_t>(p.option));
+    CHECK(per_option == std::vector<int>{7, 8, 3, 3, 5, 5, 2, 2, 5});  // the reference partitioner's counts
+    CHECK(m.report().partition.noise_dropped == 0);
 
-  const auto& f = m.factors();
-  CHECK(f.factor_of(4) == f.factor_of(5));  // key x, y
-  CHECK(f.factor_of(7) == f.factor_of(8));  // treasure x, y
-  std::set<int> distinct;
-  for (int v : {0, 1, 2, 3, 4, 6, 7}) distinct.insert(f.factor_of(v));
-  CHECK(distinct.size() == 7);  // x, y, each lever, key, bolt, treasure apart
-  CHECK(f.factors() == std::vector<dpa::Mask>{{0}, {1}, {2}, {3}, {4, 5}, {6}, {7, 8}});
-}
-
-TEST_CASE("reference: symbol and action counts, probabilities and preconditions", "[abstraction][reference]") {
-  const auto* ref = reference();
-  if (!ref) return;
-  const auto& m = ref->model;
-  CHECK(m.symbol_count() >= 20);
-  CHECK(m.symbol_count() <= 45);
-  CHECK(m.actions().size() >= 150);
-  CHECK(m.actions().size() <= 700);
-  const auto domain = m.domain();
-  for (const auto& a : domain.actions) {
-    REQUIRE(!a.precondition.empty());
-    CHECK(a.precondition.front().predicate == "notfailed");
-    double total = 0;
-    for (const auto& o : a.outcomes) total += o.probability;
-    CHECK(total == Approx(1.0).margin(1e-9));
+    const auto& f = m.factors();
+    CHECK(f.factor_of(4) == f.factor_of(5));  // key x, y
+    CHECK(f.factor_of(7) == f.factor_of(8));  // treasure x, y
+    std::set<int> distinct;
+    for (int v : {0, 1, 2, 3, 4, 6, 7}) distinct.insert(f.factor_of(v));
+    CHECK(distinct.size() == 7);  // x, y, each lever, key, bolt, treasure apart
+    CHECK(f.factors() == std::vector<dpa::Mask>{{0}, {1}, {2}, {3}, {4, 5}, {6}, {7, 8}});
   }
-  // The printed probabilities sum to exactly 1: read the text back.
-  const auto parsed = dpa::ppddl::parse_domain(ref->domain_text, "domain");
-  REQUIRE(parsed.actions.size() == domain.actions.size());
-  for (const auto& a : parsed.actions) {
-    long units = 0;
-    for (const auto& o : a.outcomes) units += std::lround(o.probability * 1000);
-    CHECK(units == 1000);
-  }
-}
-
-TEST_CASE("reference: walking changes x, and picks up the key or the treasure, nothing else", "[abstraction][reference]") {
-  const auto* ref = reference();
-  if (!ref) return;
-  const auto& m = ref->model;
-  const auto& f = m.factors();
-  const int x = f.factor_of(0), key = f.factor_of(4), gold = f.factor_of(7);
-  int walks = 0;
-  for (const auto& a : m.actions()) {
-    if (a.option != 0 && a.option != 1) continue;
-    ++walks;
-    for (const auto& o : a.outcomes) {
-      if (o.failure()) {
-        CHECK(o.add.empty());
-        continue;
-      }
-      std::set<int> changed;
-      for (int s : o.add) changed.insert(m.symbol(s).factor());
-      for (int s : o.del) changed.insert(m.symbol(s).factor());
-      CHECK(changed.count(x) == 1);
-      for (int c : changed) CHECK((c == x || c == key || c == gold));
+  SECTION("symbol and action counts, probabilities and preconditions") {
+    const auto& m = ref->model;
+    CHECK(m.symbol_count() >= 20);
+    CHECK(m.symbol_count() <= 45);
+    CHECK(m.actions().size() >= 150);
+    CHECK(m.actions().size() <= 700);
+    const auto domain = m.domain();
+    for (const auto& a : domain.actions) {
+      REQUIRE(!a.precondition.empty());
+      CHECK(a.precondition.front().predicate == "notfailed");
+      double total = 0;
+      for (const auto& o : a.outcomes) total += o.probability;
+      CHECK(total == Approx(1.0).margin(1e-9));
+    }
+    // The printed probabilities sum to exactly 1: read the text back.
+    const auto parsed = dpa::ppddl::parse_domain(ref->domain_text, "domain");
+    REQUIRE(parsed.actions.size() == domain.actions.size());
+    for (const auto& a : parsed.actions) {
+      long units = 0;
+      for (const auto& o : a.outcomes) units += std::lround(o.probability * 1000);
+      CHECK(units == 1000);
     }
   }
-  CHECK(walks > 0);
-}
-
-TEST_CASE("reference: start and goal symbols hold in the states they came from", "[abstraction][reference]") {
-  const auto* ref = reference();
-  if (!ref) return;
-  const auto& m = ref->model;
-  const auto& td = ref->data.transitions;
-  REQUIRE(m.start_symbols().size() == m.factors().size());
-  const auto starts = td.initial_states();
-  for (dpa::Index e = 0; e < starts.cols(); ++e)
-    for (int s : m.start_symbols()) CHECK(m.holds(s, starts.col(e)));
-  REQUIRE(m.goal_symbols().has_value());
-  const auto goal = *m.goal_symbols();
-  CHECK(!goal.empty());
-  dpa::Index goal_rows = 0, held = 0;
-  for (dpa::Index r = 0; r < td.size(); ++r) {
-    if (!td.goal(r)) continue;
-    ++goal_rows;
-    bool all = true;
-    for (int s : goal) all = all && m.holds(s, td.next_state(r));
-    held += all;
+  SECTION("walking changes x, and picks up the key or the treasure, nothing else") {
+    const auto& m = ref->model;
+    const auto& f = m.factors();
+    const int x = f.factor_of(0), key = f.factor_of(4), gold = f.factor_of(7);
+    int walks = 0;
+    for (const auto& a : m.actions()) {
+      if (a.option != 0 && a.option != 1) continue;
+      ++walks;
+      for (const auto& o : a.outcomes) {
+        if (o.failure()) {
+          CHECK(o.add.empty());
+          continue;
+        }
+        std::set<int> changed;
+        for (int s : o.add) changed.insert(m.symbol(s).factor());
+        for (int s : o.del) changed.insert(m.symbol(s).factor());
+        CHECK(changed.count(x) == 1);
+        for (int c : changed) CHECK((c == x || c == key || c == gold));
+      }
+    }
+    CHECK(walks > 0);
   }
-  REQUIRE(goal_rows == 223);
-  CHECK(held == goal_rows);
-  // And a problem in the reference's shape comes out.
-  const auto problem = dpa::ppddl::to_text(m.problem());
-  CHECK_THAT(problem, Catch::StartsWith(" (define (problem p1)"));
-}
-
-TEST_CASE("reference: the same seed gives byte-identical text with 1 and 2 threads", "[abstraction][reference]") {
-  const auto* ref = reference();
-  if (!ref) return;
-  dpa::Rng rng(0);
-  auto one = dpa::Abstraction(reference_config(1)).build(ref->data.initiation, ref->data.transitions, rng);
-  CHECK(dpa::ppddl::to_text(one.domain()) == ref->domain_text);
-  CHECK(dpa::ppddl::to_text(one.problem()) == dpa::ppddl::to_text(ref->model.problem()));
+  SECTION("start and goal symbols hold in the states they came from") {
+    const auto& m = ref->model;
+    const auto& td = ref->data.transitions;
+    REQUIRE(m.start_symbols().size() == m.factors().size());
+    const auto starts = td.initial_states();
+    for (dpa::Index e = 0; e < starts.cols(); ++e)
+      for (int s : m.start_symbols()) CHECK(m.holds(s, starts.col(e)));
+    REQUIRE(m.goal_symbols().has_value());
+    const auto goal = *m.goal_symbols();
+    CHECK(!goal.empty());
+    dpa::Index goal_rows = 0, held = 0;
+    for (dpa::Index r = 0; r < td.size(); ++r) {
+      if (!td.goal(r)) continue;
+      ++goal_rows;
+      bool all = true;
+      for (int s : goal) all = all && m.holds(s, td.next_state(r));
+      held += all;
+    }
+    REQUIRE(goal_rows == 223);
+    CHECK(held == goal_rows);
+    // And a problem in the reference's shape comes out.
+    const auto problem = dpa::ppddl::to_text(m.problem());
+    CHECK_THAT(problem, Catch::StartsWith(" (define (problem p1)"));
+  }
+  SECTION("the same seed gives byte-identical text with 1 and 2 threads") {
+    dpa::Rng rng(0);
+    auto one = dpa::Abstraction(reference_config(1)).build(ref->data.initiation, ref->data.transitions, rng);
+    CHECK(dpa::ppddl::to_text(one.domain()) == ref->domain_text);
+    CHECK(dpa::ppddl::to_text(one.problem()) == dpa::ppddl::to_text(ref->model.problem()));
+  }
 }

@@ -3,6 +3,7 @@
 // problem and keeps every grounding so that later stages can test states and map plans to options.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -262,12 +263,22 @@ public:
       same_option[i] = {first, last};
     }
 
+    // Partitions by decreasing size, the scheduling order of the parallel stages (ties by index).
+    std::vector<Index> by_size(m.partitions_.size());
+    for (Index i = 0; i < P; ++i) by_size[static_cast<std::size_t>(i)] = i;
+    std::stable_sort(by_size.begin(), by_size.end(), [&](Index a, Index b) {
+      return m.partitions_[static_cast<std::size_t>(a)].size() > m.partitions_[static_cast<std::size_t>(b)].size();
+    });
+
     // 2. preconditions, and the goal classifier as one more task.
     std::optional<GoalClassifier<Classifier>> goal_classifier;
     {
       Stopwatch w;
       m.preconditions_.resize(m.partitions_.size());
-      parallel_for(P + 1, threads, [&](Index i) {
+      // Largest training sets first; the goal classifier (capped like the largest) leads.
+      std::vector<Index> order{P};
+      for (Index i : by_size) order.push_back(i);
+      parallel_for_in_order(order, threads, [&](Index i) {
         if (i == P) {
           Rng r = task_rng(seed, Stage::goal, 0);
           goal_classifier = learn_goal_classifier(transitions, classifier_, config_.goal, r);
@@ -290,7 +301,7 @@ public:
     {
       Stopwatch w;
       m.effects_.resize(m.partitions_.size());
-      parallel_for(P, threads, [&](Index i) {
+      parallel_for_in_order(by_size, threads, [&](Index i) {
         const auto k = static_cast<std::size_t>(i);
         Rng r = task_rng(seed, Stage::effect, static_cast<std::uint64_t>(i));
         with_context(m.partitions_[k], "effect", [&] { m.effects_[k] = learn_effects(transitions, m.partitions_[k], density_, r); });
@@ -325,7 +336,7 @@ public:
       std::vector<std::vector<GroundedAction>> per(m.partitions_.size());
       std::vector<SearchStats> stats(m.partitions_.size());
       const Index context_size = std::max(config_.grounding.prune_context, config_.symbols.samples);
-      parallel_for(P, threads, [&](Index i) {
+      parallel_for_in_order(by_size, threads, [&](Index i) {
         const auto k = static_cast<std::size_t>(i);
         Rng r = task_rng(seed, Stage::grounding, static_cast<std::uint64_t>(i));
         with_context(m.partitions_[k], "grounding", [&] {

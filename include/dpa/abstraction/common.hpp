@@ -87,6 +87,13 @@ void parallel_for(Index n, int threads, Body&& body) {
     if (e) std::rethrow_exception(e);
 }
 
+// parallel_for over tasks in the given order (a permutation of [0, n)): scheduling the costly
+// tasks first shortens the tail of a dynamic schedule; results do not depend on the order.
+template <typename Body>
+void parallel_for_in_order(std::span<const Index> order, int threads, Body&& body) {
+  parallel_for(static_cast<Index>(order.size()), threads, [&](Index i) { body(order[static_cast<std::size_t>(i)]); });
+}
+
 // The given rows (columns of `points`) restricted to the given variables, as a new matrix.
 template <typename Derived>
 Points gather(const Eigen::MatrixBase<Derived>& points, std::span<const Index> columns, std::span<const int> variables) {
