@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -166,8 +167,12 @@ int main(int argc, char** argv) {
     config.threads = threads;
     config.domain_name = domain_name;
     config.option_names = option_names;
-    config.progress = [](std::string_view stage, double s) {
-      fmt::print("  {:<13} {:7.2f} s\n", stage, s);
+    // CPU seconds next to wall seconds: on a shared machine the wall time says little about the work.
+    std::clock_t cpu_mark = std::clock();
+    config.progress = [&cpu_mark](std::string_view stage, double s) {
+      const std::clock_t now = std::clock();
+      fmt::print("  {:<13} {:7.2f} s wall {:7.2f} s cpu\n", stage, s, static_cast<double>(now - cpu_mark) / CLOCKS_PER_SEC);
+      cpu_mark = now;
       std::fflush(stdout);
     };
     dpa::Rng rng(seed);
