@@ -9,6 +9,8 @@
 // other clusters, resampled to 10,000 keeping the class ratio.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <map>
 #include <memory>
@@ -206,6 +208,24 @@ void BM_SvmFit_libsvm(benchmark::State& state) {
     svm_free_and_destroy_model(&model);
   }
   state.counters["SV"] = sv;
+  // Agreement with ours on the same problem (outside the timing): the largest decision-value gap and
+  // the number of points whose predicted label differs, over the training points.
+  svm_model* model = svm_train(&problem, &param);
+  dpa::Rng rng(1);
+  dpa::learn::RbfSvm ours({.c = c, .gamma = gamma, .probability = false});
+  ours.fit(X, y, rng);
+  Eigen::VectorXd f = ours.decision_values(X);
+  double max_gap = 0;
+  int disagree = 0;
+  for (Index i = 0; i < n; ++i) {
+    double g = 0;
+    svm_predict_values(model, rows[static_cast<std::size_t>(i)], &g);
+    max_gap = std::max(max_gap, std::abs(g - f(i)));
+    disagree += (g > 0) != (f(i) > 0);
+  }
+  svm_free_and_destroy_model(&model);
+  state.counters["max_dec_gap"] = max_gap;
+  state.counters["label_diff"] = disagree;
   state.SetLabel(state.range(1) == 0 ? "C=1 gamma=4" : "C=15 gamma=20");
 }
 BENCHMARK(BM_SvmFit_libsvm)->ArgsProduct({{2000, 10000}, {0, 1}})->Unit(benchmark::kMillisecond);

@@ -2,9 +2,14 @@
 
 #include <cmath>
 #include <random>
+#include <tuple>
 #include <vector>
 
 #include <catch2/catch.hpp>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 #include <dpa/core/concepts.hpp>
 
@@ -94,4 +99,31 @@ TEST_CASE("PreconditionSvm without selection uses every variable; bad input", "[
   CHECK_THROWS_WITH(svm.fit(nan, y, rng), Catch::Contains("NaN"));
   CHECK_THROWS_AS(PreconditionSvm({.c_grid = {}}), dpa::Error);
   CHECK_THROWS_AS(PreconditionSvm({.folds = 1}), dpa::Error);
+}
+
+TEST_CASE("PreconditionSvm gives the same model with 1 and 2 threads", "[feature_selection]") {
+  dpa::Rng data_rng(23);
+  auto [X, y] = precondition_problem(400, data_rng);
+  dpa::Rng test_rng(4);
+  auto [T, t] = precondition_problem(100, test_rng);
+  auto run = [&](int threads) {
+#ifdef _OPENMP
+    omp_set_num_threads(threads);
+#else
+    (void)threads;
+#endif
+    dpa::Rng rng(8);
+    PreconditionSvm svm({.coarse_samples = 200});
+    svm.fit(X, y, rng);
+    return std::make_tuple(svm.features(), svm.c(), svm.gamma(), svm.cv_balanced_accuracy(), svm.probabilities(T));
+  };
+  auto one = run(1), two = run(2);
+#ifdef _OPENMP
+  omp_set_num_threads(omp_get_num_procs());
+#endif
+  CHECK(std::get<0>(one) == std::get<0>(two));
+  CHECK(std::get<1>(one) == std::get<1>(two));
+  CHECK(std::get<2>(one) == std::get<2>(two));
+  CHECK(std::get<3>(one) == std::get<3>(two));
+  CHECK(std::get<4>(one) == std::get<4>(two));
 }
