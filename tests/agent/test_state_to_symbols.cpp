@@ -99,3 +99,30 @@ TEST_CASE("Translation is reproducible, refuses bad input and says when nothing 
   Translator strict({.min_score = 1.5}, knn1());
   CHECK_FALSE(strict.translate(State{{0.5, 1.0}}, w.model, w.td, a));
 }
+
+TEST_CASE("A factor with no symbol that fits the target is left out of the goal, unless asked not to",
+          "[state_to_symbols]") {
+  const auto& w = world();
+  // A model that never saw the door change (only "right" rows): its door factor has the start
+  // symbol "closed" alone, so no door symbol fits a target behind the open door.
+  dpa::TransitionData rights(2);
+  rights.begin_episode(0, State{{0.1, 0.0}});
+  for (dpa::Index r = 0; r < w.td.size(); ++r)
+    if (w.td.option(r) == 0) rights.append(0, w.td.state(r), w.td.next_state(r), w.td.reward(r), w.td.episode(r));
+  dpa::Rng build(5);
+  const auto model = KnnAbstraction().build(w.id, rights, build);
+  REQUIRE(model.factors().size() == 2);
+  const int door = model.factors().factor_of(1);
+  const auto visited = dpa::agent::detail::visited_states(w.td);  // all visited states, door open too
+  const State target{{0.9, 1.0}};
+  Translator lenient({}, knn1());
+  dpa::Rng rng(4);
+  auto t = lenient.translate(target, model, visited, rng);
+  REQUIRE(t);
+  CHECK(t->dropped_factors == std::vector<int>{door});
+  REQUIRE(t->symbols.size() == 1);
+  CHECK(model.symbol(t->symbols[0]).factor() == model.factors().factor_of(0));
+  CHECK(model.holds(t->symbols[0], target));
+  Translator strict({.drop_unmatched_factors = false}, knn1());
+  CHECK_FALSE(strict.translate(target, model, visited, rng));
+}

@@ -42,6 +42,10 @@ struct StateToSymbolsConfig {
   Index max_samples = 2000;
   // The best conjunction must score at least this, else "no target" (the loop then tries again).
   double min_score = 0.1;
+  // When no conjunction over all the classifier's factors scores enough because some factor has no
+  // symbol that fits the target at all, search again without those factors (the goal then leaves
+  // them free). Off = the paper's procedure to the letter: such a target gets no goal.
+  bool drop_unmatched_factors = true;
   // Bounds of the conjunction search: the same pruning, product cap and beam as operator grounding.
   // m, the samples per candidate, is the symbols' own fixed sample count (SymbolConfig::samples,
   // 100 by default): scores then come from the same samples the grounding used.
@@ -56,6 +60,7 @@ struct Translation {
   Index positives = 0, negatives = 0;  // training set after the cap
   Mask classifier_mask;      // the variables the classifier reads
   std::vector<int> factors;  // the factors searched
+  std::vector<int> dropped_factors;  // left out: no symbol on them fits the target (see the config)
   abstraction::SearchStats search;
 };
 
@@ -147,8 +152,27 @@ public:
     // 4. the bounded subset search, scored on the ball's real states for the unsearched variables.
     const Points context = abstraction::gather(visited, pos_cols);
     auto scorer = [&](const Points& X) { return Eigen::VectorXd(c.probabilities(X)); };
-    auto found = abstraction::find_conjunctions(scorer, out.factors, factors, model.vocabulary(), context,
-                                                config_.min_score - 1e-12, config_.search, &out.search);
+    auto search = [&](const std::vector<int>& fs) {
+      return abstraction::find_conjunctions(scorer, fs, factors, model.vocabulary(), context, config_.min_score - 1e-12,
+                                            config_.search, &out.search);
+    };
+    auto found = search(out.factors);
+    if (found.empty() && config_.drop_unmatched_factors && out.factors.size() > 1) {
+      // A factor none of whose symbols fits the target (a lever pulled too rarely to have become a
+      // symbol yet) would veto every conjunction; leave it out and ask for the rest of the target.
+      std::vector<int> kept;
+      for (int f : out.factors) {
+        abstraction::SearchStats one;
+        const std::vector<int> single{f};
+        abstraction::find_conjunctions(scorer, single, factors, model.vocabulary(), context, 1.0, config_.search, &one);
+        if (one.candidates > one.pruned) kept.push_back(f);
+        else out.dropped_factors.push_back(f);
+      }
+      if (!kept.empty() && kept.size() < out.factors.size()) {
+        out.factors = kept;
+        found = search(out.factors);
+      }
+    }
     if (found.empty()) return std::nullopt;
     auto best = std::max_element(found.begin(), found.end(),
                                  [](const auto& a, const auto& b) { return a.score < b.score; });  // ties: first

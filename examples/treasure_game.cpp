@@ -1,0 +1,491 @@
+// treasure_game: the Discover-Plan-Act agent on the Treasure Game, the program a user runs first.
+//   treasure_game run --domain 1 --strategy DB --cycles 8 --seed 1 --out runs/d1
+//   treasure_game experiment [--domains 1,2,3,4,5] [--strategies AB,GB,DB] [--trials 10] [--cycles 15]
+//                            [--shard k/n] --out results/
+//   treasure_game merge --out results/ shard-dir-or-csv...      treasure_game plot results/
+// Every file is written atomically; a bad input ends with a message naming it and exit status 1.
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include <dpa/abstraction/abstraction.hpp>
+#include <dpa/agent/discover_plan_act.hpp>
+#include <dpa/agent/experiment.hpp>
+#include <dpa/agent/goal_selector.hpp>
+#include <dpa/core/csv.hpp>
+#include <dpa/envs/treasure_game/domains.hpp>
+#include <dpa/envs/treasure_game/game.hpp>
+#include <dpa/envs/treasure_game/render.hpp>
+#include <dpa/io/chart.hpp>
+#include <dpa/io/progress.hpp>
+#include <dpa/learn/dbscan.hpp>
+#include <dpa/learn/kde.hpp>
+#include <dpa/planning/search.hpp>
+#include <dpa/ppddl/writer.hpp>
+
+namespace fs = std::filesystem;
+namespace tg = dpa::envs::treasure_game;
+using dpa::agent::CycleReport;
+using Game = dpa::envs::TreasureGame;
+using Planner = dpa::planning::DeterminizedAStar;
+using TgAbstraction = dpa::Abstraction;
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// The protocol: the paper's Table 2, with the knobs a user may want to change.
+// ---------------------------------------------------------------------------------------------
+
+struct Protocol {
+  int dpa_eps = 4;
+  int dpa_steps = 0;  // 0 = the paper's value for the domain (50, 50, 150, 200, 800)
+  int d_eps = 1;
+  int d_steps = 200;
+  int check_runs = 20;
+  int replan_runs = 20;
+  int target_attempts = 21;
+  double sigma = 0.1;
+  int abstraction_threads = 0;  // 0 = OpenMP's default
+
+  int steps_for(int domain) const { return dpa_steps > 0 ? dpa_steps : tg::paper_dpa_steps[domain - 1]; }
+  // What changes results; stored in the experiment's grid.txt so that resuming checks it.
+  std::string describe() const {
+    return fmt::format("dpa_eps={} dpa_steps={} d_eps={} d_steps={} check_runs={} replan_runs={} target_attempts={} "
+                       "sigma={} planner=astar-hmax-unit",
+                       dpa_eps, dpa_steps > 0 ? std::to_string(dpa_steps) : "paper", d_eps, d_steps, check_runs,
+                       replan_runs, target_attempts, sigma);
+  }
+};
+
+dpa::agent::DiscoverPlanActConfig loop_config(const Protocol& p, int domain_steps) {
+  dpa::agent::DiscoverPlanActConfig c;
+  c.discovery.episodes = p.d_eps;
+  c.discovery.steps = p.d_steps;
+  c.collect.episodes = p.dpa_eps;
+  c.collect.steps = domain_steps;
+  c.check_runs = p.check_runs;
+  c.replan_runs = p.replan_runs;
+  c.target_attempts = p.target_attempts;
+  return c;
+}
+
+TgAbstraction make_abstraction(const Protocol& p) {
+  dpa::AbstractionConfig config;
+  config.threads = p.abstraction_threads;
+  return TgAbstraction(config);
+}
+
+// Canonical strategy names; the long forms are accepted too.
+std::string strategy_name(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+  if (s == "AB" || s == "ACTION_BABBLING") return "AB";
+  if (s == "GB" || s == "GOAL_BABBLING") return "GB";
+  if (s == "DB" || s == "DISTANCE_BABBLING" || s == "DISTANCE_GOAL_BABBLING") return "DB";
+  dpa::fail("unknown strategy '{}': expected AB (action babbling), GB (goal babbling) or DB (distance babbling)", s);
+}
+
+int domain_number(const std::string& text) {
+  std::string digits = text.starts_with("domain") ? text.substr(6) : text;
+  if (digits.size() == 1 && digits[0] >= '1' && digits[0] <= '5') return digits[0] - '0';
+  dpa::fail("unknown domain '{}': the built-in domains are 1, 2, 3, 4 and 5", text);
+}
+
+// Calls body(loop) with the loop of the named strategy (the selector is a template parameter).
+template <typename Body>
+void with_loop(const std::string& strategy, Game game, const Protocol& p, int steps, Body&& body) {
+  auto config = loop_config(p, steps);
+  if (strategy == "AB") {
+    dpa::agent::DiscoverPlanActType<Game, TgAbstraction, Planner, dpa::agent::ActionBabbling> loop(
+        std::move(game), make_abstraction(p), Planner{}, dpa::agent::ActionBabbling{}, config);
+    body(loop);
+  } else if (strategy == "GB") {
+    dpa::agent::DiscoverPlanActType<Game, TgAbstraction, Planner, dpa::agent::GoalBabbling> loop(
+        std::move(game), make_abstraction(p), Planner{}, dpa::agent::GoalBabbling{}, config);
+    body(loop);
+  } else {
+    dpa::agent::DiscoverPlanActType<Game, TgAbstraction, Planner, dpa::agent::DistanceGoalBabbling> loop(
+        std::move(game), make_abstraction(p), Planner{}, dpa::agent::DistanceGoalBabbling({.sigma = p.sigma}), config);
+    body(loop);
+  }
+}
+
+void check_protocol(const Protocol& p, int cycles) {
+  if (cycles < 1) dpa::fail("--cycles {}: need at least 1 cycle", cycles);
+  if (p.dpa_eps < 1 || p.dpa_steps < 0 || p.d_eps < 0 || p.d_steps < 0)
+    dpa::fail("--dpa-eps ({}) must be >= 1, --dpa-steps ({}), --d-eps ({}) and --d-steps ({}) >= 0", p.dpa_eps,
+              p.dpa_steps, p.d_eps, p.d_steps);
+  if (!(p.sigma >= 0)) dpa::fail("--sigma {}: must be >= 0", p.sigma);
+}
+
+// Creates the folder and proves it is writable before any work starts (a failure after an hour of
+// cycles would waste the hour).
+void prepare_output(const fs::path& out) {
+  if (out.empty()) dpa::fail("--out: no output folder given");
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec || !fs::is_directory(out)) dpa::fail("--out {}: cannot create the folder ({})", out.string(), ec ? ec.message() : "not a folder");
+  const auto probe = out / fmt::format(".write-test-{}", ::getpid());
+  {
+    std::ofstream f(probe);
+    if (!f || !(f << "ok") || !f.flush()) {
+      fs::remove(probe, ec);
+      dpa::fail("--out {}: the folder is not writable", out.string());
+    }
+  }
+  fs::remove(probe, ec);
+}
+
+void write_text(const fs::path& path, const std::string& text) { dpa::csv::detail::write_file_atomically(path, text); }
+
+// The metrics of one cycle, in the results CSV's column order.
+const std::vector<std::string>& metric_columns() {
+  static const std::vector<std::string> columns{
+      "success",        "success_rate",   "replan_success_rate", "options",      "transitions",   "initiation",
+      "symbols",        "actions",        "goal_symbols",        "task_plan_length", "task_plan_probability",
+      "target_plan_length", "target_attempts", "time_discover", "time_collect", "time_abstraction", "time_plan",
+      "time_check",     "time_total"};
+  return columns;
+}
+
+void fill(dpa::agent::CycleRecord& rec, const CycleReport& r) {
+  rec.set("success", r.success())
+      .set("success_rate", r.success_rate())
+      .set("replan_success_rate", r.replan_success_rate())
+      .set("options", r.options)
+      .set("transitions", static_cast<long long>(r.transitions))
+      .set("initiation", static_cast<long long>(r.initiation))
+      .set("symbols", r.symbols)
+      .set("actions", r.actions)
+      .set("goal_symbols", r.goal_symbols)
+      .set("task_plan_length", r.task_plan_found ? static_cast<long long>(r.task_plan.size()) : -1LL)
+      .set("task_plan_probability", r.task_plan_probability)
+      .set("target_plan_length", r.exploration_plan.size())
+      .set("target_attempts", r.target_attempts)
+      .set("time_discover", r.seconds.discover)
+      .set("time_collect", r.seconds.collect)
+      .set("time_abstraction", r.seconds.abstraction)
+      .set("time_plan", r.seconds.target + r.seconds.task)
+      .set("time_check", r.seconds.check)
+      .set("time_total", r.seconds.total);
+}
+
+std::string one_line(const CycleReport& r) {
+  return fmt::format("cycle {:>2}: options {:>2} transitions {:>6} symbols {:>3} actions {:>4} | ω^EX {:>2} | ω^g {} | "
+                     "success {} ({}/{} runs, replanning {}/{}) | {:.1f}s",
+                     r.cycle + 1, r.options, r.transitions, r.symbols, r.actions, r.exploration_plan.size(),
+                     r.task_plan_found ? fmt::format("{:>2} options", r.task_plan.size())
+                                       : (r.goal_symbols ? "no plan   " : "no goal   "),
+                     r.success() ? "yes" : "no ", r.check_successes, r.check_runs, r.replan_successes, r.replan_runs,
+                     r.seconds.total);
+}
+
+// ---------------------------------------------------------------------------------------------
+// run
+// ---------------------------------------------------------------------------------------------
+
+struct RunArgs {
+  std::string domain = "1";
+  std::string map_file;
+  std::string strategy = "DB";
+  int cycles = 8;
+  std::uint64_t seed = 1;
+  fs::path out;
+  Protocol protocol;
+};
+
+// The symbols of the final model drawn on the map: each symbol's samples, with the variables
+// outside its factor taken from the mean reset state.
+template <typename Model>
+void draw_symbols(const Model& m, const tg::Map& map, const dpa::TransitionData& td, const fs::path& dir) {
+  fs::create_directories(dir);
+  const dpa::State base = td.initial_states().rowwise().mean();
+  for (std::size_t id = 0; id < m.symbol_count(); ++id) {
+    const auto& s = m.symbol(static_cast<int>(id));
+    dpa::Points states(base.size(), s.samples().cols());
+    states.colwise() = base;
+    for (std::size_t v = 0; v < s.variables().size(); ++v)
+      states.row(s.variables()[v]) = s.samples().row(static_cast<dpa::Index>(v));
+    auto doc = tg::render_samples(map, states);
+    doc.add(dpa::io::svg::Element("title")).text(fmt::format("symbol_{} (variables {})", id, fmt::join(s.variables(), ",")));
+    doc.save(dir / fmt::format("symbol_{}.svg", id));
+  }
+}
+
+int run_command(const RunArgs& args) {
+  const std::string strategy = strategy_name(args.strategy);
+  check_protocol(args.protocol, args.cycles);
+  int domain = 0;
+  tg::Map map = args.map_file.empty() ? tg::domain(domain = domain_number(args.domain)) : tg::load_map(args.map_file);
+  const int steps = args.protocol.dpa_steps > 0 ? args.protocol.dpa_steps : domain ? tg::paper_dpa_steps[domain - 1] : 150;
+  prepare_output(args.out);
+  tg::render(map).save(args.out / "map.svg");
+
+  dpa::Rng rng(args.seed);
+  std::string cycles_csv = "cycle,options,transitions,initiation,symbols,actions,success,success_rate,replan_success_rate,"
+                           "task_plan_length,seconds\n";
+  int result = 0;
+  with_loop(strategy, Game(map), args.protocol, steps, [&](auto& loop) {
+    fmt::print("Discover-Plan-Act on {} with {} ({} cycles, dpa_eps {}, dpa_steps {}, seed {})\n",
+               domain ? fmt::format("domain {}", domain) : args.map_file, strategy, args.cycles, args.protocol.dpa_eps,
+               steps, args.seed);
+    loop.run(args.cycles, rng, [&](const CycleReport& r) {
+      const fs::path dir = args.out / fmt::format("cycle-{:02}", r.cycle + 1);
+      fs::create_directories(dir);
+      if (loop.domain()) dpa::ppddl::write_domain(*loop.domain(), dir / "domain.ppddl");
+      if (loop.task_problem()) dpa::ppddl::write_problem(*loop.task_problem(), dir / "problem.ppddl");
+      if (loop.target_problem()) dpa::ppddl::write_problem(*loop.target_problem(), dir / "im_goal.ppddl");
+      std::string plans = "PLAN TASK GOAL:\n\n";
+      plans += r.task_plan_found ? dpa::agent::format_plan(r.task_plan_names) : (r.goal_symbols ? "no plan" : "no goal symbols yet");
+      plans += "\n\nPLAN IM GOAL:\n\n";
+      plans += r.exploration_plan.empty() ? "none" : dpa::agent::format_plan(r.exploration_plan_names);
+      if (!r.model_error.empty()) plans += "\n\nno model: " + r.model_error;
+      write_text(dir / "plans.txt", plans + "\n");
+      cycles_csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{:.3f}\n", r.cycle + 1, r.options, r.transitions,
+                                r.initiation, r.symbols, r.actions, r.success() ? 1 : 0, r.success_rate(),
+                                r.replan_success_rate(), r.task_plan_found ? static_cast<long long>(r.task_plan.size()) : -1LL,
+                                r.seconds.total);
+      write_text(args.out / "cycles.csv", cycles_csv);
+      fmt::print("{}\n", one_line(r));
+      std::fflush(stdout);
+    });
+
+    if (loop.model()) draw_symbols(*loop.model(), map, loop.transitions(), args.out / "symbols");
+    if (!loop.task_plan().empty()) {
+      // Replays the final task plan once from a reset, recording every primitive step.
+      tg::RecordingGame recorder{Game(map)};
+      dpa::Rng replay(args.seed ^ 0x9e3779b97f4a7c15ULL);
+      recorder.clear();
+      recorder.reset(replay);
+      bool reached = false;
+      for (auto id : loop.task_plan()) {
+        const auto& o = loop.options().at(id);
+        recorder.label(o.name(recorder));
+        if (dpa::options::can_execute(recorder, o)) dpa::options::run(recorder, o, replay, dpa::options::default_max_steps, nullptr, nullptr);
+        if ((reached = recorder.goal_reached())) break;
+      }
+      tg::render_animation(map, recorder.frames(), recorder.labels(), {.stride = 2}).save(args.out / "task_plan.svg");
+      fmt::print("\nTask plan (ω^g) of the last cycle{}:\n{}\n", reached ? ", which reached the goal in the replay" : "",
+                 dpa::agent::format_plan(loop.names_of(loop.task_plan())));
+    } else {
+      fmt::print("\nNo task plan in the last cycle (the goal was {}).\n",
+                 loop.model() && loop.model()->goal_symbols() ? "not reachable in the model" : "never reached during exploration");
+      result = 0;
+    }
+    fmt::print("\nPictures: {0}/map.svg, {0}/symbols/, {0}/task_plan.svg; PPDDL and plans per cycle in {0}/cycle-NN/\n",
+               args.out.string());
+  });
+  return result;
+}
+
+// ---------------------------------------------------------------------------------------------
+// experiment, merge, plot
+// ---------------------------------------------------------------------------------------------
+
+struct ExperimentArgs {
+  std::vector<std::string> domains{"1", "2", "3", "4", "5"};
+  std::vector<std::string> strategies{"AB", "GB", "DB"};
+  int trials = 10;
+  int cycles = 15;
+  std::uint64_t seed = 2024;
+  std::string shard = "1/1";
+  int threads = 2;
+  fs::path out;
+  Protocol protocol;
+};
+
+dpa::agent::Grid make_grid(const ExperimentArgs& a) {
+  dpa::agent::Grid g;
+  for (const auto& d : a.domains) g.domains.push_back(fmt::format("domain{}", domain_number(d)));
+  for (const auto& s : a.strategies) g.strategies.push_back(strategy_name(s));
+  g.trials = a.trials;
+  g.cycles = a.cycles;
+  g.seed = a.seed;
+  g.columns = metric_columns();
+  g.settings = a.protocol.describe();
+  g.validate();
+  return g;
+}
+
+// One SVG chart per domain (Figure 6: success ratio per cycle per strategy, 95% Wilson band) and a
+// summary table (markdown) of the success ratio at cycles 5, 10 and the last, with time per domain.
+std::string plot(const fs::path& folder) {
+  const auto results = dpa::agent::read_results(folder);
+  const auto& g = results.grid();
+  const auto summary = dpa::agent::summarize(results, "success");
+  const auto strict = dpa::agent::summarize(results, "success_rate");
+  const auto replan = dpa::agent::summarize(results, "replan_success_rate");
+  std::vector<int> marks;
+  for (int c : {5, 10, g.cycles})
+    if (c <= g.cycles && std::find(marks.begin(), marks.end(), c) == marks.end()) marks.push_back(c);
+  std::string table = "| domain | strategy | trials |";
+  for (int c : marks) table += fmt::format(" cycle {} |", c);
+  table += " strict (last) | replanning (last) | minutes |\n|---|---|---|";
+  for (std::size_t i = 0; i < marks.size() + 3; ++i) table += "---|";
+  table += "\n";
+  for (std::size_t d = 0; d < g.domains.size(); ++d) {
+    std::vector<dpa::io::chart::Series> series;
+    for (std::size_t s = 0; s < g.strategies.size(); ++s) {
+      dpa::io::chart::Series line{g.strategies[s], {}, {}, {}, {}};
+      for (int c = 0; c < g.cycles; ++c) {
+        const auto& cell = summary[d][s][static_cast<std::size_t>(c)];
+        if (cell.trials == 0) continue;
+        line.x.push_back(c + 1);
+        line.y.push_back(cell.mean);
+        line.low.push_back(cell.low);
+        line.high.push_back(cell.high);
+      }
+      double seconds = 0;
+      for (const auto& [k, values] : results.rows())
+        if (k.domain == int(d) && k.strategy == int(s)) seconds += results.number(k, "time_total");
+      const auto& last = summary[d][s][static_cast<std::size_t>(g.cycles - 1)];
+      table += fmt::format("| {} | {} | {} |", g.domains[d], g.strategies[s], last.trials);
+      for (int c : marks) {
+        const auto& cell = summary[d][s][static_cast<std::size_t>(c - 1)];
+        table += cell.trials ? fmt::format(" {:.0f}% [{:.0f}, {:.0f}] |", 100 * cell.mean, 100 * cell.low, 100 * cell.high)
+                             : std::string(" – |");
+      }
+      const auto& sl = strict[d][s][static_cast<std::size_t>(g.cycles - 1)];
+      const auto& rl = replan[d][s][static_cast<std::size_t>(g.cycles - 1)];
+      table += fmt::format(" {} | {} | {:.1f} |\n", sl.trials ? fmt::format("{:.0f}%", 100 * sl.mean) : "–",
+                           rl.trials ? fmt::format("{:.0f}%", 100 * rl.mean) : "–", seconds / 60);
+      if (!line.x.empty()) series.push_back(std::move(line));
+    }
+    if (series.empty()) continue;
+    dpa::io::chart::line_chart(series, {.title = fmt::format("{}: success ratio of ω^g over {} trials (95% Wilson band)",
+                                                             g.domains[d], g.trials)})
+        .save(folder / fmt::format("chart-{}.svg", g.domains[d]));
+  }
+  write_text(folder / "summary.md", table);
+  return table;
+}
+
+int experiment_command(const ExperimentArgs& args) {
+  check_protocol(args.protocol, args.cycles);
+  const auto grid = make_grid(args);
+  const auto shard = dpa::agent::Shard::parse(args.shard);
+  if (args.threads < 1) dpa::fail("--threads {}: need at least 1", args.threads);
+  prepare_output(args.out);
+  auto protocol = args.protocol;
+  // Trials run in parallel; each abstraction then uses one thread, so the cores are not oversubscribed.
+  if (protocol.abstraction_threads == 0 && args.threads > 1) protocol.abstraction_threads = 1;
+
+  std::optional<dpa::io::Progress> progress;
+  auto trial = [&](const dpa::agent::Run& run, dpa::agent::CycleSink& sink) {
+    const int domain = domain_number(run.domain);
+    dpa::Rng rng(run.seed);
+    with_loop(run.strategy, Game(tg::domain(domain)), protocol, protocol.steps_for(domain), [&](auto& loop) {
+      loop.run(run.cycles, rng, [&](const CycleReport& r) {
+        auto rec = sink.record();
+        fill(rec, r);
+        return sink.report(r.cycle, rec);
+      });
+    });
+  };
+  const auto summary = dpa::agent::run_grid(
+      grid, trial,
+      {.out = args.out,
+       .shard = shard,
+       .threads = args.threads,
+       .on_cycle =
+           [&](const dpa::agent::Run& run, int cycle) {
+             if (progress) progress->advance(1, fmt::format("{} {} trial {} cycle {}", run.domain, run.strategy, run.trial, cycle + 1));
+           },
+       .on_start =
+           [&](long long done, long long total) {
+             progress.emplace(total, "cycles");
+             progress->skip(done);
+           }});
+  if (progress) progress->finish();
+  fmt::print("{}: {} rows ({} new, {} resumed) of {}\n", summary.results.string(), summary.rows_resumed + summary.rows_written,
+             summary.rows_written, summary.rows_resumed, summary.rows_total);
+  if (summary.interrupted) {
+    fmt::print("interrupted: run the same command again to resume\n");
+    return 130;
+  }
+  if (shard.whole()) fmt::print("\n{}\ncharts: {}/chart-<domain>.svg\n", plot(args.out), args.out.string());
+  else fmt::print("shard {} done; join the shards with: treasure_game merge --out DIR <shard folders>\n", args.shard);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Discover-Plan-Act on the Treasure Game"};
+  app.require_subcommand(1);
+
+  auto add_protocol = [](CLI::App* cmd, Protocol& p) {
+    cmd->add_option("--dpa-eps", p.dpa_eps, "collection episodes per cycle");
+    cmd->add_option("--dpa-steps", p.dpa_steps, "option executions per collection episode (0 = the paper's per domain)");
+    cmd->add_option("--d-eps", p.d_eps, "discovery episodes per cycle");
+    cmd->add_option("--d-steps", p.d_steps, "primitive selections per discovery episode");
+    cmd->add_option("--check-runs", p.check_runs, "open-loop executions of the task plan per cycle");
+    cmd->add_option("--replan-runs", p.replan_runs, "closed-loop (replanning) executions per cycle");
+    cmd->add_option("--sigma", p.sigma, "distance babbling noise per dimension");
+  };
+
+  RunArgs run;
+  auto* run_cmd = app.add_subcommand("run", "one run: PPDDL, plans and pictures per cycle");
+  run_cmd->add_option("--domain", run.domain, "built-in domain 1..5");
+  run_cmd->add_option("--map", run.map_file, "a map file instead of a built-in domain");
+  run_cmd->add_option("--strategy", run.strategy, "AB, GB or DB");
+  run_cmd->add_option("--cycles", run.cycles, "cycles");
+  run_cmd->add_option("--seed", run.seed, "seed (an experiment's results.csv lists each run's)");
+  run_cmd->add_option("--out", run.out, "output folder")->required();
+  run_cmd->add_option("--threads", run.protocol.abstraction_threads, "abstraction threads (0 = all)");
+  add_protocol(run_cmd, run.protocol);
+
+  ExperimentArgs exp;
+  auto* exp_cmd = app.add_subcommand("experiment", "the grid domains x strategies x trials x cycles");
+  exp_cmd->add_option("--domains", exp.domains, "domains")->delimiter(',');
+  exp_cmd->add_option("--strategies", exp.strategies, "strategies")->delimiter(',');
+  exp_cmd->add_option("--trials", exp.trials, "trials per domain and strategy");
+  exp_cmd->add_option("--cycles", exp.cycles, "cycles per trial");
+  exp_cmd->add_option("--seed", exp.seed, "experiment seed (run seeds derive from it)");
+  exp_cmd->add_option("--shard", exp.shard, "run slice k of n (k/n)");
+  exp_cmd->add_option("--threads", exp.threads, "trials at once");
+  exp_cmd->add_option("--out", exp.out, "experiment folder (resumed if it holds this grid)")->required();
+  add_protocol(exp_cmd, exp.protocol);
+
+  fs::path merge_out;
+  std::vector<fs::path> merge_inputs;
+  auto* merge_cmd = app.add_subcommand("merge", "join shard results into one results.csv, then plot");
+  merge_cmd->add_option("--out", merge_out, "folder for the merged results")->required();
+  merge_cmd->add_option("inputs", merge_inputs, "shard folders or results CSV files")->required();
+
+  fs::path plot_dir;
+  auto* plot_cmd = app.add_subcommand("plot", "charts and summary table of an experiment folder");
+  plot_cmd->add_option("folder", plot_dir, "experiment folder")->required();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    if (*run_cmd) return run_command(run);
+    if (*exp_cmd) return experiment_command(exp);
+    if (*merge_cmd) {
+      auto m = dpa::agent::merge_results(merge_inputs, merge_out);
+      fmt::print("{}/results.csv: {} of {} rows\n", merge_out.string(), m.rows, m.rows_expected);
+      for (const auto& r : m.incomplete_runs) fmt::print("  incomplete: {}\n", r);
+      fmt::print("\n{}", plot(merge_out));
+      return m.incomplete_runs.empty() ? 0 : 2;
+    }
+    if (*plot_cmd) {
+      fmt::print("{}", plot(plot_dir));
+      return 0;
+    }
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "treasure_game: {}\n", e.what());
+    return 1;
+  }
+  return 0;
+}
