@@ -766,7 +766,9 @@ inline MergeSummary merge_results(const std::vector<std::filesystem::path>& inpu
 
 inline Results read_results(const std::filesystem::path& folder_or_file) {
   namespace fs = std::filesystem;
+  if (!fs::exists(folder_or_file)) fail("{}: does not exist", folder_or_file.string());
   const auto file = fs::is_directory(folder_or_file) ? folder_or_file / "results.csv" : folder_or_file;
+  if (!fs::exists(file)) fail("{}: no results.csv (merge the shards first)", folder_or_file.string());
   const auto folder = file.has_parent_path() ? file.parent_path() : fs::path(".");
   Results r(read_grid(folder));
   r.parse_csv(detail::read_text(file), file.string());
