@@ -1,0 +1,134 @@
+// Factors, symbols (de-duplication), the bounded conjunction search and the delete rule, each on
+// small hand-made inputs.
+#include <dpa/abstraction/factors.hpp>
+#include <dpa/abstraction/grounding.hpp>
+#include <dpa/abstraction/operators.hpp>
+#include <dpa/abstraction/symbols.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <dpa/learn/kde.hpp>
+
+using dpa::Mask;
+using dpa::Points;
+using dpa::abstraction::FactorSet;
+using dpa::abstraction::Symbol;
+using dpa::abstraction::SymbolConfig;
+using dpa::abstraction::Vocabulary;
+using Kde = dpa::learn::GaussianKde;
+
+namespace {
+
+Kde kde_at(std::vector<double> centre, double h = 0.01) {
+  Points X(static_cast<dpa::Index>(centre.size()), 1);
+  for (std::size_t i = 0; i < centre.size(); ++i) X(static_cast<dpa::Index>(i), 0) = centre[i];
+  return Kde::from_points(X, h);
+}
+
+Symbol<Kde> symbol(int factor, Mask vars, std::vector<double> centre, std::uint64_t seed, double h = 0.01) {
+  dpa::Rng rng(seed);
+  return Symbol<Kde>(factor, std::move(vars), kde_at(std::move(centre), h), rng, 100);
+}
+
+}  // namespace
+
+TEST_CASE("factors: variables that always change together form one factor", "[abstraction][factors]") {
+  const std::vector<Mask> masks{{0}, {0, 2, 3}, {1}, {2, 3}, {0}};
+  FactorSet f(5, masks);
+  REQUIRE(f.size() == 4);
+  CHECK(f[0] == Mask{0});
+  CHECK(f[1] == Mask{1});
+  CHECK(f[2] == Mask{2, 3});
+  CHECK(f[3] == Mask{4});  // never changed: the factor of unchanged variables
+  CHECK(f.cover(Mask{0, 2, 3}) == std::vector<int>{0, 2});
+  CHECK(f.touching(Mask{2}) == std::vector<int>{2});
+  CHECK_THROWS_WITH(f.cover(Mask{2}), Catch::Contains("not a union of whole factors"));
+  CHECK_THROWS_AS(FactorSet(2, std::vector<Mask>{{3}}), dpa::Error);
+}
+
+TEST_CASE("symbols: de-duplication compares mean vectors and ranges", "[abstraction][symbols]") {
+  const SymbolConfig config;
+  Vocabulary<Kde> v;
+  const int a = v.add(symbol(0, {0, 1}, {0.1, 0.9}, 1), config);
+  // Same scalar mean over all dimensions, different centres: the reference would merge these.
+  const int b = v.add(symbol(0, {0, 1}, {0.9, 0.1}, 2), config);
+  // The same distribution drawn with another stream: merged into a.
+  const int c = v.add(symbol(0, {0, 1}, {0.1, 0.9}, 3), config, true);
+  // Close means but disjoint ranges (narrow kernels 0.06 apart): kept apart by the range test.
+  const int d = v.add(symbol(0, {0, 1}, {0.16, 0.9}, 4, 0.001), config);
+  CHECK(a == 0);
+  CHECK(b == 1);
+  CHECK(c == a);
+  CHECK(d == 2);
+  CHECK(v[0].is_start());  // the start flag moved to the symbol the candidate matched
+  CHECK(v.size() == 3);
+  CHECK(v.on_factor(0) == std::vector<int>{0, 1, 2});
+  // Another factor never matches.
+  CHECK(v.add(symbol(1, {2}, {0.1}, 5), config) == 3);
+  // Groundings: a state holds the symbol whose mass it lies in.
+  CHECK(v[0].holds(dpa::State{{0.1, 0.9, 0.0}}));
+  CHECK_FALSE(v[0].holds(dpa::State{{0.9, 0.1, 0.0}}));
+}
+
+TEST_CASE("grounding: pruning, full product and beam find the same accepted conjunction", "[abstraction][grounding]") {
+  const SymbolConfig config;
+  Vocabulary<Kde> v;
+  FactorSet f(3, std::vector<Mask>{{0}, {1}, {2}});
+  std::uint64_t seed = 1;
+  for (int factor = 0; factor < 3; ++factor)
+    for (double centre : {0.1, 0.5, 0.9}) v.add(symbol(factor, {factor}, {centre}, seed++), config);
+  // The "classifier": accepts states with every variable near 0.5, and mildly likes x0 near 0.9.
+  auto scorer = [](const Points& X) {
+    Eigen::VectorXd p(X.cols());
+    for (dpa::Index i = 0; i < X.cols(); ++i) {
+      const bool mid = ((X.col(i).array() - 0.5).abs() < 0.1).all();
+      p(i) = mid ? 0.97 : (std::abs(X(0, i) - 0.9) < 0.1 ? 0.06 : 0.0);
+    }
+    return p;
+  };
+  Points context(3, 4);
+  context.setConstant(0.5);
+  const std::vector<int> factors{0, 1, 2};
+  dpa::abstraction::GroundingConfig g;
+  dpa::abstraction::SearchStats full_stats, beam_stats;
+  auto full = dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g, &full_stats);
+  REQUIRE(full.size() == 1);
+  CHECK(full[0].symbols == std::vector<int>{1, 4, 7});
+  CHECK(full[0].score == Approx(0.97));
+  CHECK(full_stats.candidates == 9);
+  CHECK(full_stats.pruned == 5);  // x0 at 0.9 survives pruning (0.06 >= 0.05), the rest off 0.5 do not
+  CHECK_FALSE(full_stats.beam);
+
+  g.max_combinations = 1;  // 2 x 1 x 1 remaining > 1: beam
+  g.beam_width = 1;
+  auto beam = dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g, &beam_stats);
+  CHECK(beam_stats.beam);
+  REQUIRE(beam.size() == 1);
+  CHECK(beam[0].symbols == full[0].symbols);
+
+  // Nothing acceptable: an empty result, not a crash.
+  auto none = dpa::abstraction::find_conjunctions([](const Points& X) { return Eigen::VectorXd::Zero(X.cols()).eval(); },
+                                                  factors, f, v, context, g.low_threshold, g);
+  CHECK(none.empty());
+}
+
+TEST_CASE("operators: an outcome leaves exactly one true symbol per changed factor", "[abstraction][operators]") {
+  const SymbolConfig config;
+  Vocabulary<Kde> v;
+  FactorSet f(2, std::vector<Mask>{{0}, {1}});
+  for (double c : {0.1, 0.5, 0.9}) v.add(symbol(0, {0}, {c}, static_cast<std::uint64_t>(c * 10)), config);  // 0, 1, 2
+  for (double c : {0.2, 0.8}) v.add(symbol(1, {1}, {c}, static_cast<std::uint64_t>(c * 100)), config);     // 3, 4
+  dpa::abstraction::Effect<Kde> effect{{0, 1}, kde_at({0.5, 0.8}), 1.0, -2.0, 10};
+  // The precondition names x = symbol 0 only: x deletes just that one, y (not in the precondition)
+  // deletes every other y symbol.
+  dpa::abstraction::GroundedOutcome o;
+  const std::vector<int> pre_factors{0}, pre_symbols{0}, adds{1, 4};
+  dpa::abstraction::outcome_literals(f, v, effect, adds, pre_factors, pre_symbols, o);
+  CHECK(o.add == std::vector<int>{1, 4});
+  CHECK(o.del == std::vector<int>{0, 3});
+  // An outcome that changes a factor without asserting a symbol there is a modelling error.
+  dpa::abstraction::GroundedOutcome bad;
+  const std::vector<int> short_adds{1};
+  CHECK_THROWS_WITH(dpa::abstraction::outcome_literals(f, v, effect, short_adds, pre_factors, pre_symbols, bad),
+                    Catch::Contains("each changed factor needs one"));
+}
