@@ -11,9 +11,19 @@ target_include_directories(dpa_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR
 target_compile_definitions(dpa_test_support INTERFACE DPA_REFERENCE_DATA_DIR="${DPA_REFERENCE_DATA_DIR}")
 target_link_libraries(dpa_test_support INTERFACE dpa::dpa dpa_warnings Catch2::Catch2)
 
-# Optional oracles: libsvm (tests only) and nanoflann.
+# Optional oracle: libsvm (linked by the learner tests only; the definition is global so that every
+# test program compiles with the same flags and can share one precompiled header).
 find_library(DPA_LIBSVM svm)
 find_path(DPA_LIBSVM_INCLUDE libsvm/svm.h)
+if(DPA_LIBSVM AND DPA_LIBSVM_INCLUDE)
+  target_compile_definitions(dpa_test_support INTERFACE DPA_HAVE_LIBSVM=1)
+endif()
+
+# Catch2 and the whole library, parsed once for all test programs: the tests' build time is mostly
+# the same headers read again per translation unit.
+add_library(dpa_test_pch OBJECT pch.cpp)
+target_link_libraries(dpa_test_pch PRIVATE dpa_test_support)
+target_precompile_headers(dpa_test_pch PRIVATE <catch2/catch.hpp> <dpa/dpa.hpp>)
 
 function(dpa_add_layer_tests layer)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/*.cpp)
@@ -23,6 +33,7 @@ function(dpa_add_layer_tests layer)
   set(target dpa_tests_${layer})
   add_executable(${target} ${sources} $<TARGET_OBJECTS:dpa_catch_main>)
   target_link_libraries(${target} PRIVATE dpa_test_support ${ARGN})
+  target_precompile_headers(${target} REUSE_FROM dpa_test_pch)
   catch_discover_tests(${target} TEST_PREFIX "${layer}: " PROPERTIES TIMEOUT 600
     DISCOVERY_TIMEOUT 60)
 endfunction()
@@ -38,11 +49,13 @@ dpa_add_layer_tests(io)
 dpa_add_layer_tests(agent)
 if(TARGET dpa_tests_learn AND DPA_LIBSVM AND DPA_LIBSVM_INCLUDE)
   target_link_libraries(dpa_tests_learn PRIVATE ${DPA_LIBSVM})
-  target_compile_definitions(dpa_tests_learn PRIVATE DPA_HAVE_LIBSVM=1)
 endif()
 
 # Every header of include/ compiles alone: one generated translation unit per header, built as part
-# of the tests (a header that misses an include fails the build).
+# of the tests (a header that misses an include fails the build). The sanitizer preset skips it: it
+# checks the same text and costs a compile per header.
+option(DPA_HEADER_CHECK "Compile every public header on its own" ON)
+if(DPA_HEADER_CHECK)
 file(GLOB_RECURSE dpa_public_headers CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}/include
   ${PROJECT_SOURCE_DIR}/include/dpa/*.hpp)
 set(header_units)
@@ -55,4 +68,5 @@ endforeach()
 add_library(dpa_header_check OBJECT ${header_units})
 target_link_libraries(dpa_header_check PRIVATE dpa::dpa dpa_warnings)
 target_compile_options(dpa_header_check PRIVATE -O0)
+endif()
 add_subdirectory(fuzz)

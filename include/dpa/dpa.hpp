@@ -1,8 +1,45 @@
-// The umbrella header: everything most users of dpa need, in one include.
+// The umbrella header: everything most users of dpa need, in one include. Programs that use one
+// layer only (say, the learners or the planner) compile faster including that layer's headers.
 #pragma once
 
+// core: vocabulary, datasets, the policy concepts
 #include "dpa/core/concepts.hpp"
 #include "dpa/core/csv.hpp"
 #include "dpa/core/dataset.hpp"
 #include "dpa/core/error.hpp"
 #include "dpa/core/types.hpp"
+
+// learn: the default statistical policies
+#include "dpa/learn/dbscan.hpp"
+#include "dpa/learn/feature_selection.hpp"
+#include "dpa/learn/kde.hpp"
+#include "dpa/learn/model_selection.hpp"
+#include "dpa/learn/svm.hpp"
+
+// abstraction: skills to symbols
+#include "dpa/abstraction/abstraction.hpp"
+
+// ppddl and planning
+#include "dpa/planning/search.hpp"
+#include "dpa/planning/simulate.hpp"
+#include "dpa/planning/task.hpp"
+#include "dpa/ppddl/ast.hpp"
+#include "dpa/ppddl/parser.hpp"
+#include "dpa/ppddl/writer.hpp"
+
+// options, the agent loop, experiments
+#include "dpa/agent/discover_plan_act.hpp"
+#include "dpa/agent/experiment.hpp"
+#include "dpa/agent/goal_selector.hpp"
+#include "dpa/agent/state_to_symbols.hpp"
+#include "dpa/options/discovery.hpp"
+#include "dpa/options/explore.hpp"
+#include "dpa/options/option.hpp"
+
+// the example world and pictures
+#include "dpa/envs/treasure_game/domains.hpp"
+#include "dpa/envs/treasure_game/game.hpp"
+#include "dpa/envs/treasure_game/render.hpp"
+#include "dpa/io/chart.hpp"
+#include "dpa/io/progress.hpp"
+#include "dpa/io/svg.hpp"
