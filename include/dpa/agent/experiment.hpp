@@ -29,6 +29,7 @@
 #include <fmt/format.h>
 
 #include "dpa/core/error.hpp"
+#include "dpa/detail/atomic_file.hpp"
 
 namespace dpa::agent {
 
@@ -203,27 +204,7 @@ inline std::string read_text(const std::filesystem::path& path) {
 // Temp file + rename, with a temp name unique to this process and call, so that shards started at
 // the same moment in one folder never write through each other's temporary file.
 inline void write_atomically(const std::filesystem::path& path, std::string_view text) {
-  static std::atomic<unsigned> counter{0};
-  auto tmp = path;
-  tmp += fmt::format(".tmp.{}.{}", ::getpid(), counter++);
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) fail("{}: cannot open for writing", path.string());
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      out.close();
-      std::error_code ignored;
-      std::filesystem::remove(tmp, ignored);
-      fail("{}: write error", path.string());
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    fail("{}: cannot move the written file into place ({})", path.string(), ec.message());
-  }
+  dpa::detail::write_file_atomically(path, text);
 }
 
 }  // namespace detail

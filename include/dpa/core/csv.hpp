@@ -26,6 +26,7 @@
 #include "dpa/core/dataset.hpp"
 #include "dpa/core/error.hpp"
 #include "dpa/core/types.hpp"
+#include "dpa/detail/atomic_file.hpp"
 
 namespace dpa::csv {
 
@@ -271,29 +272,7 @@ private:
   std::size_t size_ = 0;
 };
 
-// Writes through a temporary file that is renamed into place, so that a failure leaves no partial file.
-inline void write_file_atomically(const std::filesystem::path& path, std::string_view text) {
-  auto tmp = path;
-  tmp += ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) fail("{}: cannot open for writing", path.string());
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      out.close();
-      std::error_code ignored;
-      std::filesystem::remove(tmp, ignored);
-      fail("{}: write error", path.string());
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    fail("{}: cannot move the written file into place", path.string());
-  }
-}
+using dpa::detail::write_file_atomically;
 
 // Appends the shortest text that reads back to the same double (std::to_chars round-trips exactly).
 inline void append_double(std::string& out, double value) {

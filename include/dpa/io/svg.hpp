@@ -17,6 +17,7 @@
 #include <fmt/format.h>
 
 #include "dpa/core/error.hpp"
+#include "dpa/detail/atomic_file.hpp"
 
 namespace dpa::io::svg {
 
@@ -265,21 +266,7 @@ public:
   void save(const std::filesystem::path& path) const { write_file_atomically(path, str()); }
 
   static void write_file_atomically(const std::filesystem::path& path, std::string_view text) {
-    auto tmp = path;
-    tmp += ".tmp";
-    {
-      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      if (!out) fail("{}: cannot open for writing", tmp.string());
-      out.write(text.data(), static_cast<std::streamsize>(text.size()));
-      out.flush();
-      if (!out) fail("{}: write error", tmp.string());
-    }
-    std::error_code ec;
-    std::filesystem::rename(tmp, path, ec);
-    if (ec) {
-      std::filesystem::remove(tmp, ec);
-      fail("{}: cannot replace the file ({})", path.string(), ec.message());
-    }
+    dpa::detail::write_file_atomically(path, text);
   }
 
 private:

@@ -18,6 +18,7 @@
 #include <fmt/format.h>
 
 #include "dpa/core/error.hpp"
+#include "dpa/detail/atomic_file.hpp"
 #include "dpa/ppddl/ast.hpp"
 
 namespace dpa::ppddl {
@@ -134,27 +135,7 @@ inline std::string precondition_text(const Action& action, std::string_view wher
 // Writes through a temporary file in the same folder and renames it over the target, so that a
 // reader (or a crash) never sees half a file.
 inline void write_atomically(const std::filesystem::path& path, const std::string& text) {
-  auto temporary = path;
-  temporary += fmt::format(".tmp-{:08x}", std::random_device{}());  // unique per writer, same folder
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    if (!out) fail("{}: cannot open the temporary file {} for writing", path.string(), temporary.string());
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      out.close();
-      std::error_code ignored;
-      std::filesystem::remove(temporary, ignored);
-      fail("{}: writing failed (disk full?)", path.string());
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(temporary, path, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(temporary, ignored);
-    fail("{}: cannot move the written file into place: {}", path.string(), ec.message());
-  }
+  dpa::detail::write_file_atomically(path, text);
 }
 
 }  // namespace detail
