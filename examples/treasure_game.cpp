@@ -59,7 +59,7 @@ struct Protocol {
   // What changes results; stored in the experiment's grid.txt so that resuming checks it.
   std::string describe() const {
     return fmt::format("dpa_eps={} dpa_steps={} d_eps={} d_steps={} check_runs={} replan_runs={} target_attempts={} "
-                       "sigma={} planner=astar-hmax-unit",
+                       "sigma={} planner=astar-hmax-most-likely",
                        dpa_eps, dpa_steps > 0 ? std::to_string(dpa_steps) : "paper", d_eps, d_steps, check_runs,
                        replan_runs, target_attempts, sigma);
   }
@@ -104,15 +104,15 @@ void with_loop(const std::string& strategy, Game game, const Protocol& p, int st
   auto config = loop_config(p, steps);
   if (strategy == "AB") {
     dpa::agent::DiscoverPlanActType<Game, TgAbstraction, Planner, dpa::agent::ActionBabbling> loop(
-        std::move(game), make_abstraction(p), Planner{}, dpa::agent::ActionBabbling{}, config);
+        std::move(game), make_abstraction(p), Planner::most_likely(), dpa::agent::ActionBabbling{}, config);
     body(loop);
   } else if (strategy == "GB") {
     dpa::agent::DiscoverPlanActType<Game, TgAbstraction, Planner, dpa::agent::GoalBabbling> loop(
-        std::move(game), make_abstraction(p), Planner{}, dpa::agent::GoalBabbling{}, config);
+        std::move(game), make_abstraction(p), Planner::most_likely(), dpa::agent::GoalBabbling{}, config);
     body(loop);
   } else {
     dpa::agent::DiscoverPlanActType<Game, TgAbstraction, Planner, dpa::agent::DistanceGoalBabbling> loop(
-        std::move(game), make_abstraction(p), Planner{}, dpa::agent::DistanceGoalBabbling({.sigma = p.sigma}), config);
+        std::move(game), make_abstraction(p), Planner::most_likely(), dpa::agent::DistanceGoalBabbling({.sigma = p.sigma}), config);
     body(loop);
   }
 }

@@ -2,6 +2,7 @@
 // structure against the reference's figures, text determinism over thread counts, groundings.
 // One model is built (seed 0, 2 threads) and shared by every test case, to keep ASan runs short.
 #include <dpa/abstraction/abstraction.hpp>
+#include <dpa/agent/state_to_symbols.hpp>
 
 #include <optional>
 #include <set>
@@ -136,6 +137,42 @@ TEST_CASE("reference: the Treasure Game run", "[abstraction][reference]") {
     // And a problem in the reference's shape comes out.
     const auto problem = dpa::ppddl::to_text(m.problem());
     CHECK_THAT(problem, Catch::StartsWith(" (define (problem p1)"));
+  }
+  // The agent layer's translation lives here to share the one expensive model build.
+  SECTION("state to symbols: a reset state's init symbols and a goal state's goal symbols hold in them") {
+    const auto& m = ref->model;
+    const auto& td = ref->data.transitions;
+    const dpa::agent::StateToSymbolsType<dpa::learn::PreconditionSvm> translate;
+    const auto visited = dpa::agent::detail::visited_states(td);
+    // init: every factor gets a symbol, and each holds in the reset state it came from
+    const dpa::State start = td.initial_states().col(0);
+    dpa::Rng rng(11);
+    auto init = translate.translate(start, m, visited, rng, dpa::agent::SymbolScope::all_factors);
+    REQUIRE(init);
+    CHECK(init->symbols.size() == m.factors().size());
+    CHECK(init->score > 0.5);
+    for (int s : init->symbols) CHECK(m.holds(s, start));
+    // goal: the end state of the first row that reached the task goal; its symbols hold there.
+    // (Which variables they cover is the classifier's choice: on this data y, the levers and the
+    // key's place already tell the goal ball from the rest, so the gold need not appear.)
+    dpa::Index goal_row = -1;
+    for (dpa::Index r = 0; r < td.size() && goal_row < 0; ++r)
+      if (td.goal(r)) goal_row = r;
+    REQUIRE(goal_row >= 0);
+    const dpa::State goal = td.next_state(goal_row);
+    auto g = translate.translate(goal, m, visited, rng);
+    REQUIRE(g);
+    std::string read;
+    for (int v : g->classifier_mask) read += std::to_string(v) + " ";
+    INFO("goal translation: classifier reads variables " << read << "; " << g->positives << " positives, epsilon "
+                                                         << g->epsilon << ", " << g->symbols.size() << " symbols");
+    CHECK(g->score >= translate.config().min_score);
+    CHECK(!g->symbols.empty());
+    for (int s : g->symbols) CHECK(m.holds(s, goal));
+    // and the goal conjunction does not hold in the reset state (it is a real goal)
+    bool all_at_start = true;
+    for (int s : g->symbols) all_at_start = all_at_start && m.holds(s, start);
+    CHECK_FALSE(all_at_start);
   }
   SECTION("the same seed gives byte-identical text with 1 and 2 threads") {
     dpa::Rng rng(0);

@@ -24,9 +24,9 @@ TEST_CASE("ASCII shows the grid, the objects and the player", "[render]") {
   auto text = tg::ascii(tg::domain(1));
   INFO(text);
   // Row 0: the player on the home ladder; row 1: the lever (down); row 4: gold and the closed door.
-  CHECK(text.rfind("//////@///////\n/ v          /\n", 0) == 0);
-  CHECK(text.find("//////////L///\n///// $ D    /\n") != std::string::npos);  // shaft foot, gold, door
-  CHECK(text.find("player x=312 y=0 cell=(6, 0) bag=0\n") != std::string::npos);
+  CHECK(text.rfind("//@///////////\n/v   /////////\n", 0) == 0);
+  CHECK(text.find("////L/////////\n/$D  /////////\n") != std::string::npos);  // shaft foot, gold, door
+  CHECK(text.find("player x=120 y=0 cell=(2, 0) bag=0\n") != std::string::npos);
 }
 
 TEST_CASE("The map SVG has the canvas of the grid and one shape per object", "[render]") {

@@ -109,8 +109,8 @@ TEST_CASE("Treasure Game options: interact acts once, lateral options stop at ev
   CHECK(r.reward == -r.steps);
   opt::execute(g, opt::parse_option(g, "(go_left,interact)"), rng);
   REQUIRE(g.available(TreasureGame::interact));
-  CHECK(g.x() - (2 * 48 + 24) < 36);  // stopped as the lever came into range
-  CHECK(g.x() - (2 * 48 + 24) >= 33);
+  CHECK(g.x() - (1 * 48 + 24) < 36);  // stopped as the lever came into range, before the wall
+  CHECK(g.x() - (1 * 48 + 24) >= 33);
   r = opt::execute(g, opt::parse_option(g, "(interact,go_left)"), rng);
   CHECK(r.steps == 1);  // one-shot, whatever a_t says
   CHECK(g.value(0));

@@ -345,8 +345,13 @@ public:
           std::vector<Index> picked;
           for (Index p : pick) picked.push_back(rows[static_cast<std::size_t>(p)]);
           const Points context = gather(transitions.states(), picked);
+          std::vector<Points> outcome_starts;
+          if (config_.grounding.condition_outcomes)
+            for (const auto& o : m.partitions_[k].outcomes)
+              outcome_starts.push_back(gather(transitions.states(), evenly_spaced(o.rows, config_.grounding.condition_rows)));
           per[k] = ground_partition(m.partitions_[k], static_cast<int>(k), m.preconditions_[k], m.effects_[k],
-                                    m.add_lists_[k], m.factors_, m.vocabulary_, context, config_.grounding, &stats[k]);
+                                    m.add_lists_[k], m.factors_, m.vocabulary_, context, config_.grounding, &stats[k],
+                                    outcome_starts);
         });
       });
       for (std::size_t k = 0; k < per.size(); ++k) {

@@ -64,6 +64,16 @@ inline std::vector<Index> sample_without_replacement(Index n, Index k, Rng& rng)
   return all;
 }
 
+// At most k of `rows`, evenly spaced and in their order (all of them when there are no more than k):
+// a deterministic subsample that needs no random stream.
+inline std::vector<Index> evenly_spaced(const std::vector<Index>& rows, Index k) {
+  const auto n = static_cast<Index>(rows.size());
+  if (k <= 0 || n <= k) return rows;
+  std::vector<Index> out(static_cast<std::size_t>(k));
+  for (Index i = 0; i < k; ++i) out[static_cast<std::size_t>(i)] = rows[static_cast<std::size_t>(i * n / k)];
+  return out;
+}
+
 // Runs body(i) for i in [0, n), in parallel when OpenMP is on. Tasks must be independent and write
 // only their own slot. An exception in any task is rethrown after the loop (the lowest task index
 // wins, so the message does not depend on scheduling either).

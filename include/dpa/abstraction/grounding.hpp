@@ -35,6 +35,15 @@ struct GroundingConfig {
   Index max_combinations = 4096;  // above this product, beam search over factors
   Index beam_width = 64;
   Index batch = 64;  // conjunctions per classifier call
+  // Outcome probabilities of a grounded action from the partition's rows whose start states satisfy
+  // its precondition symbols, instead of the partition-wide frequencies. A partition merges effect
+  // clusters whose start sets overlap, so its outcomes can come from different places:
+  // (go_down,go_up) one step below the top of a ladder stays at the top, from lower in the shaft it
+  // lands on the floor. Grounded on "y on the floor", the partition-wide mix would let a planner
+  // climb from the floor to the top with a down move. Off = the reference's partition-wide numbers.
+  bool condition_outcomes = true;
+  // Start states per outcome used for that count (evenly spaced rows when an outcome has more).
+  Index condition_rows = 200;
 };
 
 struct Conjunction {

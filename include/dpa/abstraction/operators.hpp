@@ -69,16 +69,49 @@ void outcome_literals(const FactorSet& factors, const Vocabulary<Density>& vocab
   std::sort(out.del.begin(), out.del.end());
 }
 
+// Per outcome j of a conjunction's action: how many of `outcome_starts[j]` (start states of the
+// outcome's rows, full dimension) satisfy every symbol of the conjunction. `holds` caches, per
+// symbol id, which of those states it holds in.
+template <typename Density>
+std::vector<Index> covered_rows(const std::vector<int>& symbols, const Vocabulary<Density>& vocabulary,
+                                const std::vector<Points>& outcome_starts,
+                                std::vector<std::vector<std::vector<char>>>& holds) {
+  std::vector<Index> counts(outcome_starts.size(), 0);
+  for (int id : symbols) {
+    auto& h = holds[static_cast<std::size_t>(id)];
+    if (!h.empty()) continue;
+    const auto& symbol = vocabulary[static_cast<std::size_t>(id)];
+    for (const Points& starts : outcome_starts) {
+      Points x(static_cast<Index>(symbol.variables().size()), starts.cols());
+      for (std::size_t v = 0; v < symbol.variables().size(); ++v)
+        x.row(static_cast<Index>(v)) = starts.row(symbol.variables()[v]);
+      const Eigen::VectorXd ld = symbol.density().log_density(x);
+      std::vector<char> in(static_cast<std::size_t>(starts.cols()));
+      for (Index c = 0; c < starts.cols(); ++c) in[static_cast<std::size_t>(c)] = ld(c) >= symbol.log_density_floor();
+      h.push_back(std::move(in));
+    }
+  }
+  for (std::size_t j = 0; j < outcome_starts.size(); ++j)
+    for (Index c = 0; c < outcome_starts[j].cols(); ++c) {
+      bool all = true;
+      for (int id : symbols) all = all && holds[static_cast<std::size_t>(id)][j][static_cast<std::size_t>(c)];
+      counts[j] += all;
+    }
+  return counts;
+}
+
 // The actions of one partition (ids unset; the model numbers them in canonical order).
 // `add_lists[j]`: the symbols outcome j asserts (add_effect_symbols). `context`: the partition's
-// positive start states (full dimension).
+// positive start states (full dimension). `outcome_starts[j]`: start states of outcome j's rows
+// (GroundingConfig::condition_outcomes; empty = partition-wide outcome probabilities).
 template <typename Classifier, typename Density>
 std::vector<GroundedAction> ground_partition(const Partition& partition, int partition_position,
                                              const Precondition<Classifier>& precondition,
                                              const std::vector<Effect<Density>>& effects,
                                              const std::vector<std::vector<int>>& add_lists, const FactorSet& factors,
                                              const Vocabulary<Density>& vocabulary, const Points& context,
-                                             const GroundingConfig& config, SearchStats* stats = nullptr) {
+                                             const GroundingConfig& config, SearchStats* stats = nullptr,
+                                             const std::vector<Points>& outcome_starts = {}) {
   if (effects.size() != partition.outcomes.size() || add_lists.size() != effects.size())
     fail("ground_partition: option {} partition {}: {} outcomes, {} effects, {} add lists", partition.option,
          partition.index, partition.outcomes.size(), effects.size(), add_lists.size());
@@ -94,8 +127,24 @@ std::vector<GroundedAction> ground_partition(const Partition& partition, int par
     auto scorer = [&](const Points& X) { return precondition.probabilities(X); };
     accepted = find_conjunctions(scorer, pre_factors, factors, vocabulary, context, config.low_threshold, config, stats);
   }
+  const bool conditioned = !outcome_starts.empty() && effects.size() > 1;
+  if (!outcome_starts.empty() && outcome_starts.size() != effects.size())
+    fail("ground_partition: option {} partition {}: start states for {} outcomes, {} effects", partition.option,
+         partition.index, outcome_starts.size(), effects.size());
+  std::vector<std::vector<std::vector<char>>> holds(conditioned ? vocabulary.size() : 0);
   std::vector<GroundedAction> out;
   for (auto& c : accepted) {
+    // The outcome mix where this precondition holds; the partition's own when no row lies there
+    // (a conjunction that generalises beyond the data).
+    std::vector<double> mix(effects.size());
+    for (std::size_t j = 0; j < effects.size(); ++j) mix[j] = effects[j].probability;
+    if (conditioned && !c.symbols.empty()) {
+      const auto counts = covered_rows(c.symbols, vocabulary, outcome_starts, holds);
+      Index covered = 0;
+      for (Index n : counts) covered += n;
+      if (covered > 0)
+        for (std::size_t j = 0; j < effects.size(); ++j) mix[j] = static_cast<double>(counts[j]) / static_cast<double>(covered);
+    }
     GroundedAction a;
     a.option = partition.option;
     a.partition = partition_position;
@@ -110,9 +159,10 @@ std::vector<GroundedAction> ground_partition(const Partition& partition, int par
       a.outcomes.push_back(std::move(fail_outcome));
     }
     for (std::size_t j = 0; j < effects.size(); ++j) {
+      if (!(mix[j] > 0)) continue;  // never happened where this precondition holds
       GroundedOutcome o;
       o.outcome = static_cast<int>(j);
-      o.probability = effects[j].probability * remaining;
+      o.probability = mix[j] * remaining;
       o.reward = effects[j].reward;
       outcome_literals(factors, vocabulary, effects[j], add_lists[j], pre_factors, c.symbols, o);
       a.outcomes.push_back(std::move(o));

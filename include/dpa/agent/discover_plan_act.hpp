@@ -41,8 +41,9 @@ struct DiscoverPlanActConfig {
   planning::SearchBudget task_budget{500'000, 10.0};
   // The score: ω^g executed open-loop `check_runs` times from a plain reset (the driver: any of 20).
   int check_runs = 20;
-  // Closed-loop check: execute ω^g, and replan from the observed symbols whenever the next
-  // action's precondition does not hold in them (or the plan ran out); 0 runs switches it off.
+  // Closed-loop check: execute ω^g, and replan from the observed symbols whenever the next option
+  // cannot start, the plan ran out, or the next action's precondition does not hold in the observed
+  // symbols (see replan_run); 0 runs switches it off.
   int replan_runs = 20;
   int max_replans = 20;  // per run
   StateToSymbolsConfig translation{};
@@ -346,28 +347,40 @@ private:
     return s;
   }
 
+  // Closed-loop execution of ω^g. Before each option: replan from the observed symbols when the
+  // plan has run out or its next option cannot start in the world; when the observed symbols merely
+  // disagree with the next action's precondition, replan too, but keep the current plan if the
+  // model offers none from there (a symbol reading of a state the model has barely seen is less
+  // trustworthy than a plan that has worked so far).
   bool replan_run(const Model& m, Rng& rng, int& replans) {
     env_.reset(rng);
     std::vector<std::size_t> plan = task_plan_bits_->actions;
     std::size_t k = 0;
     const std::size_t max_options = 3 * plan.size() + 20;
+    auto replan = [&](const planning::StateBits& observed) -> bool {
+      if (replans >= config_.max_replans) return false;
+      ++replans;
+      std::optional<planning::Plan> again;
+      if constexpr (requires { planner_.solve_from(*task_, observed, config_.target_budget); }) {
+        again = planner_.solve_from(*task_, observed, config_.target_budget);
+      } else {
+        planning::Task copy = *task_;
+        copy.init = observed;
+        again = planner_.solve(copy, config_.target_budget);
+      }
+      if (!again || again->empty()) return false;
+      plan = again->actions;
+      k = 0;
+      return true;
+    };
     for (std::size_t executed = 0; executed < max_options; ++executed) {
       if (env_.goal_reached()) return true;
       const auto observed = observe(m);
-      if (k >= plan.size() || !task_->applicable(observed.data(), plan[k])) {
-        if (replans >= config_.max_replans) return false;
-        ++replans;
-        std::optional<planning::Plan> again;
-        if constexpr (requires { planner_.solve_from(*task_, observed, config_.target_budget); }) {
-          again = planner_.solve_from(*task_, observed, config_.target_budget);
-        } else {
-          planning::Task copy = *task_;
-          copy.init = observed;
-          again = planner_.solve(copy, config_.target_budget);
-        }
-        if (!again || again->empty()) return env_.goal_reached();
-        plan = again->actions;
-        k = 0;
+      const bool startable = k < plan.size() && options::can_execute(env_, options_.at(m.option_of(plan[k])));
+      if (!startable) {
+        if (!replan(observed)) return false;
+      } else if (!task_->applicable(observed.data(), plan[k])) {
+        replan(observed);  // no plan from the observed symbols: carry on with the current one
       }
       const auto& option = options_.at(m.option_of(plan[k++]));
       if (options::can_execute(env_, option)) options::run(env_, option, rng, config_.collect.max_steps, nullptr, nullptr);

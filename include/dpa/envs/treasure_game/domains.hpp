@@ -16,11 +16,16 @@ namespace dpa::envs::treasure_game {
 // single wall row the 50 px gravity probe of a player climbing off-centre can reach the open rows on
 // both sides at once and the climb oscillates forever. Every connection is a ladder (no jump).
 //
-//   domain 1  lever on the top floor opens the door in front of the treasure.
-//   domain 2  key on the top floor; the bolt below opens the treasure's door.
+//   domain 1  lever on the top floor opens the door in front of the treasure. Small on purpose (the
+//             paper's "small-sized" domain, which random walks of 4 x 50 options solve): a first
+//             design with 12-cell corridors had the same 11-option solution, but random 50-option
+//             episodes never reached its goal (0 of 1,200), this one in 26 of 1,200.
+//   domain 2  key on the top floor; the bolt below opens the treasure's door. Small for the same
+//             reason (random 50-option episodes: 14 of 1,200 reach the goal, 0 with long corridors).
 //   domain 3  lever (top floor) opens the middle floor's door; key at the middle floor's left end;
-//             bolt and treasure on the bottom floor.
-//   domain 4  as domain 3, plus a shortcut: a ladder from the middle floor to the treasure's side,
+//             bolt and treasure on the bottom floor. Compact as well: random 150-option episodes
+//             reach the goal in 19 of 1,200 (the 12-cell-corridor first design: 0 of 1,200).
+//   domain 4  domain 3's plan on wide floors, plus a shortcut: a ladder from the middle floor to the treasure's side,
 //             behind a lever-driven door, so the key route (17 options) is not the shortest (15).
 //   domain 5  lever B (top) opens the door to lever A; lever A opens the way to the key room; the
 //             bolt opens the treasure's door and closes the way back; lever C next to the treasure
@@ -29,11 +34,11 @@ namespace dpa::envs::treasure_game {
 inline constexpr std::string_view domain_texts[5] = {
 R"map(name domain-1
 [grid]
-//////L///////
-/............/
-//////////L///
-//////////L///
-/////......../
+//L///////////
+/..../////////
+////L/////////
+////L/////////
+/..../////////
 //////////////
 //////////////
 //////////////
@@ -43,20 +48,20 @@ R"map(name domain-1
 //////////////
 //////////////
 [objects]
-lever 2 1 down
-gold 6 4
-door 8 4 closed
+lever 1 1 down
+gold 1 4
+door 2 4 closed
 [links]
 lever 0 up -> door 0 open
 lever 0 down -> door 0 closed
 )map",
 R"map(name domain-2
 [grid]
-//////L///////
-/............/
-//////////L///
-//////////L///
-/............/
+///L//////////
+/.....////////
+/////L////////
+/////L////////
+/.....////////
 //////////////
 //////////////
 //////////////
@@ -66,35 +71,35 @@ R"map(name domain-2
 //////////////
 //////////////
 [objects]
-key 2 1
-bolt 7 4 locked
-gold 2 4
-door 4 4 closed
+key 1 1
+bolt 3 4 locked
+gold 1 4
+door 2 4 closed
 [links]
 bolt 0 unlocked -> door 0 open
 )map",
 R"map(name domain-3
 [grid]
-//////L///////
-/............/
-//////////L///
-//////////L///
-/............/
-////L/////////
-////L/////////
-/............/
+//L///////////
+/.....////////
+/////L////////
+/////L////////
+/.....////////
+///L//////////
+///L//////////
+/......///////
 //////////////
 //////////////
 //////////////
 //////////////
 //////////////
 [objects]
-lever 2 1 down
+lever 1 1 down
 key 1 4
-bolt 7 7 locked
-gold 11 7
-door 8 4 closed
-door 9 7 closed
+bolt 4 7 locked
+gold 6 7
+door 4 4 closed
+door 5 7 closed
 [links]
 lever 0 up -> door 0 open
 lever 0 down -> door 0 closed
@@ -174,9 +179,9 @@ inline constexpr int paper_dpa_steps[5] = {50, 50, 150, 200, 800};
 
 // A shortest hand plan of each domain, in option names (what the option-level search finds).
 inline constexpr std::string_view domain_plans[5] = {
-    "(go_down,{}) (go_left,interact) (interact,{}) (go_right,go_down) (go_down,{}) (go_left,interact) (interact,{}) (go_right,go_up) (go_up,{}) (go_left,go_up) (go_up,{})",
-    "(go_down,{}) (go_left,interact) (interact,{}) (go_right,go_down) (go_down,{}) (go_left,interact) (interact,{}) (go_left,interact) (interact,{}) (go_right,go_up) (go_up,{}) (go_left,go_up) (go_up,{})",
-    "(go_down,{}) (go_left,interact) (interact,{}) (go_right,go_down) (go_down,{}) (go_left,{}) (interact,{}) (go_right,go_down) (go_down,{}) (go_right,interact) (interact,{}) (go_right,interact) (interact,{}) (go_left,go_up) (go_up,{}) (go_right,go_up) (go_up,{}) (go_left,go_up) (go_up,{})",
+    "(go_down,{}) (go_left,{}) (interact,{}) (go_right,{}) (go_down,{}) (go_left,{}) (interact,{}) (go_right,{}) (go_up,{}) (go_left,go_up) (go_up,{})",
+    "(go_down,{}) (go_left,{}) (interact,{}) (go_right,{}) (go_down,{}) (go_left,{}) (interact,{}) (go_left,{}) (interact,{}) (go_right,{}) (go_up,{}) (go_left,go_up) (go_up,{})",
+    "(go_down,{}) (go_left,{}) (interact,{}) (go_right,{}) (go_down,{}) (go_left,{}) (interact,{}) (go_right,{}) (go_left,go_down) (go_down,{}) (interact,{}) (go_right,{}) (interact,{}) (go_left,go_up) (go_up,{}) (go_right,{}) (go_up,{}) (go_left,go_up) (go_up,{})",
     "(go_down,{}) (go_left,interact) (interact,{}) (go_right,go_down) (go_down,{}) (go_right,{}) (go_down,{}) (go_left,{}) (interact,{}) (go_right,{}) (go_up,{}) (go_left,go_up) (go_up,{}) (go_left,go_up) (go_up,{})",
     "(go_down,{}) (go_right,interact) (interact,{}) (go_left,{}) (interact,{}) (go_right,go_down) (go_down,{}) (go_left,{}) (go_down,{}) (go_right,{}) (interact,{}) (go_left,{}) (go_up,{}) (go_right,{}) (go_down,{}) (go_left,{}) (go_down,{}) (go_right,{}) (interact,{}) (go_right,interact) (interact,{}) (go_right,{}) (interact,{}) (go_right,{}) (go_up,{}) (go_left,{}) (go_up,{}) (go_right,{}) (go_up,{}) (go_left,go_up) (go_up,{})",
 };
