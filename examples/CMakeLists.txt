@@ -11,3 +11,30 @@ foreach(source IN LISTS dpa_example_sources)
   get_filename_component(name ${source} NAME_WE)
   dpa_add_example(${name})
 endforeach()
+
+# The main program refuses bad input with a message naming the fault, a non-zero exit and no files
+# left behind (examples/tests/expect_failure.cmake).
+if(DPA_BUILD_TESTS)
+  set(dpa_bad_input_out ${CMAKE_CURRENT_BINARY_DIR}/bad-input)
+  file(WRITE ${dpa_bad_input_out}-map/bad.map "name bad\n[grid]\n//L//\n/.?./\n/////\n[objects]\n[links]\n")
+  file(WRITE ${dpa_bad_input_out}-file "not a folder\n")
+  function(dpa_expect_refusal name expect)
+    add_test(NAME "examples: treasure_game refuses ${name}"
+             COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game> "-DARGS=${ARGN}" "-DEXPECT=${expect}"
+                     -DOUT=${dpa_bad_input_out}/out -DCLEAN_OUT=1 -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_failure.cmake)
+  endfunction()
+  set(out ${dpa_bad_input_out}/out)
+  dpa_expect_refusal("an unknown domain" "unknown domain '7'" run --domain 7 --strategy DB --out ${out})
+  dpa_expect_refusal("an unknown strategy" "unknown strategy 'XX'" run --domain 1 --strategy XX --out ${out})
+  dpa_expect_refusal("a map file with errors" "bad.map:4:3: unknown grid character '\\?'"
+                     run --map ${dpa_bad_input_out}-map/bad.map --strategy DB --out ${out})
+  dpa_expect_refusal("a missing map file" "missing.map" run --map ${dpa_bad_input_out}-map/missing.map --strategy DB --out ${out})
+  dpa_expect_refusal("zero cycles" "--cycles 0: need at least 1 cycle" run --domain 1 --strategy DB --cycles 0 --out ${out})
+  dpa_expect_refusal("an output path that is a file" "cannot create the folder"
+                     run --domain 1 --strategy DB --cycles 1 --out ${dpa_bad_input_out}-file/sub)
+  dpa_expect_refusal("an unwritable output folder" "cannot create the folder" run --domain 1 --strategy DB --cycles 1 --out /proc/dpa-nope)
+  dpa_expect_refusal("a bad shard" "--shard '3/2': need 1 <= k <= n" experiment --shard 3/2 --trials 1 --cycles 1 --out ${out})
+  dpa_expect_refusal("an unknown domain in a grid" "unknown domain '9'" experiment --domains 9 --trials 1 --cycles 1 --out ${out})
+  dpa_expect_refusal("an unknown strategy in a grid" "unknown strategy 'XX'" experiment --strategies XX --trials 1 --cycles 1 --out ${out})
+  dpa_expect_refusal("zero trials" "trials" experiment --trials 0 --cycles 1 --out ${out})
+endif()
