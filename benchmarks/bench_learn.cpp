@@ -240,7 +240,7 @@ void BM_PreconditionModelSelection(benchmark::State& state) {
   if (!sets) return;
   const bool exhaustive = state.range(0) == 1;
   dpa::learn::PreconditionSvmConfig config;
-  if (exhaustive) config.coarse_samples = 0, config.coarse_stride = 1, config.warm_start = false;
+  if (exhaustive) config.coarse_samples = 0, config.tune_samples = 0, config.coarse_stride = 1, config.warm_start = false;
   std::string features;
   double accuracy = 0, c = 0, gamma = 0;
   for (auto _ : state) {

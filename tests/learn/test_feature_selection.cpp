@@ -66,10 +66,21 @@ TEST_CASE("PreconditionSvm selects the variables the precondition depends on", "
 
   // The exhaustive search (all data, the full grid, cold starts) agrees.
   dpa::Rng rng2(1);
-  PreconditionSvm exhaustive({.coarse_samples = 0, .coarse_stride = 1, .warm_start = false});
+  PreconditionSvm exhaustive({.coarse_samples = 0, .tune_samples = 0, .coarse_stride = 1, .warm_start = false});
   exhaustive.fit(X, y, rng2);
   CHECK(exhaustive.features() == fast.features());
   CHECK(std::abs(exhaustive.cv_balanced_accuracy() - fast.cv_balanced_accuracy()) <= 0.01);
+
+  // (C, gamma) tuned on a 200-point subsample: the same variables, as good on fresh states.
+  dpa::Rng rng4(1);
+  PreconditionSvm subsampled({.coarse_samples = 400, .tune_samples = 200});
+  subsampled.fit(X, y, rng4);
+  CHECK(subsampled.features() == fast.features());
+  const Eigen::VectorXd q = subsampled.probabilities(T);
+  double right_sub = 0;
+  for (Index k = 0; k < 400; ++k) right_sub += (q(k) > 0.5) == (t(k) == 1);
+  CHECK(right_sub / 400 > 0.95);
+  CHECK_THROWS_AS(PreconditionSvm({.tune_samples = -1}), dpa::Error);
 
   // Same seed, same model.
   dpa::Rng rng3(1);

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
 #include <span>
 #include <tuple>
 #include <utility>
@@ -35,9 +36,16 @@ struct PreconditionSvmConfig {
   bool select_features = true;       // false: use every variable
   int platt_folds = 5;
   // How the search is made fast. The exhaustive search of the reference is coarse_samples = 0,
-  // coarse_stride = 1, warm_start = false; the defaults keep its cross-validated balanced accuracy
-  // within 0.01 on the reference data (benchmarks/bench_learn.cpp measures both).
+  // tune_samples = 0, coarse_stride = 1, warm_start = false; the defaults keep its cross-validated
+  // balanced accuracy within 0.01 on the reference data (benchmarks/bench_learn.cpp measures both).
   Index coarse_samples = 500;  // stratified subsample for the all-variable search and the selection (0 = all)
+  // Stratified subsample for the (C, gamma) grid on the selected variables (0 = all). The final model
+  // and Platt's sigmoid are still fitted on all the data. The grid is most of a precondition's cost
+  // (up to about 100 SMO runs against 6); on a domain-5 dataset of 48,000 transitions (10,000-point
+  // training sets) the precondition stage went from 107 s to 36 s with 2,000. On the reference's
+  // largest partition it chose C 11, gamma 20 (balanced accuracy 0.9997 on the sample) where the
+  // exhaustive search chose 3, 14 (0.9993 on all data); bench_learn's PreconditionModelSelection.
+  Index tune_samples = 2000;
   int coarse_stride = 3;        // the all-variable search uses every k-th value of each grid
   bool warm_start = true;       // start each C from the solution of the previous C (same gamma, same fold)
   double tolerance = 1e-3;
@@ -255,6 +263,7 @@ public:
     if (config_.folds < 2) fail("PreconditionSvm: folds = {} must be >= 2", config_.folds);
     if (config_.platt_folds < 2) fail("PreconditionSvm: platt_folds = {} must be >= 2", config_.platt_folds);
     if (config_.coarse_samples < 0) fail("PreconditionSvm: coarse_samples = {} must be >= 0", config_.coarse_samples);
+    if (config_.tune_samples < 0) fail("PreconditionSvm: tune_samples = {} must be >= 0", config_.tune_samples);
   }
 
   const PreconditionSvmConfig& config() const { return config_; }
@@ -282,10 +291,17 @@ public:
       features_ = select(XS, YS, all);
     }
 
+    const bool sub = config_.tune_samples > 0 && X.cols() > config_.tune_samples;
+    Points Xt;
+    Labels yt;
+    if (sub) std::tie(Xt, yt) = stratified_subsample(X, y, config_.tune_samples, rng);
     detail::SvmCrossValidation cv(X, y, features_, config_.folds, config_);
-    const auto choice = detail::grid_search_svm(cv, config_.c_grid, config_.gamma_grid, config_.coarse_stride, true,
-                                                config_.warm_start);
+    std::optional<detail::SvmCrossValidation> tune;
+    if (sub) tune.emplace(Xt, yt, features_, config_.folds, config_);
+    const auto choice = detail::grid_search_svm(sub ? *tune : cv, config_.c_grid, config_.gamma_grid,
+                                                config_.coarse_stride, true, config_.warm_start);
     c_ = choice.c, gamma_ = choice.gamma, cv_score_ = choice.score;
+    tune.reset();  // its kernel caches
     fit_final(cv, X, y, rng);
   }
 
@@ -293,7 +309,8 @@ public:
   const std::vector<int>& features() const { return features_; }
   double c() const { return c_; }
   double gamma() const { return gamma_; }
-  // The chosen model's mean cross-validated balanced accuracy on all the data.
+  // The chosen model's mean cross-validated balanced accuracy on the tuning data (all the data when
+  // it has at most tune_samples points, else the stratified subsample the grid ran on).
   double cv_balanced_accuracy() const { return cv_score_; }
   const RbfSvm& classifier() const { return svm_; }
   Index dim() const { return dim_; }
