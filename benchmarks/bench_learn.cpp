@@ -22,7 +22,7 @@
 
 #include <dpa/core/csv.hpp>
 #include <dpa/learn/dbscan.hpp>
-#include <dpa/learn/detail/random.hpp>
+#include <dpa/core/random.hpp>
 #include <dpa/learn/kde.hpp>
 #include <dpa/learn/svm.hpp>
 
@@ -115,8 +115,8 @@ const ReferenceSets* reference_sets(benchmark::State& state) {
     keep_pos = std::size_t(max_samples) - keep_neg;
   }
   dpa::Rng rng(0);
-  dpa::learn::detail::shuffle(pos, rng);
-  dpa::learn::detail::shuffle(neg, rng);
+  dpa::shuffle(pos, rng);
+  dpa::shuffle(neg, rng);
   const Index n = static_cast<Index>(keep_pos + keep_neg);
   sets->precondition_X.resize(9, n);
   sets->precondition_y.resize(n);

@@ -110,7 +110,7 @@ struct Corridor {
           if (c.feasible(o)) ok.push_back(o);
         }
         if (ok.empty()) break;  // at the far end: the episode is over
-        const int o = ok[abstraction::uniform_below(rng, ok.size())];
+        const int o = ok[dpa::uniform_index(rng, ok.size())];
         const State s = c.state();
         c.run(o);
         td.append(o, s, c.state(), o == 0 ? -1.0 : -2.0, e, false, c.cell == 2);

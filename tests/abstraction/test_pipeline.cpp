@@ -14,6 +14,7 @@
 #include "corridor.hpp"
 
 using dpa::State;
+using dpa::Index;
 using KnnAbstraction = dpa::AbstractionType<dpa::test::KnnClassifier, dpa::learn::GaussianKde, dpa::learn::Dbscan>;
 
 namespace {
@@ -104,6 +105,14 @@ TEST_CASE("pipeline: the corridor gives its exact domain", "[abstraction][pipeli
   CHECK_FALSE(m.holds(x0, State{{0.5, 0.0}}));
   CHECK(m.symbols_of(State{{0.9, 1.0}}) == std::vector<int>{x2, open});
   CHECK_THROWS_AS(m.holds(x0, State{{0.1}}), dpa::Error);
+  // The batched test agrees with the one-state test, column by column.
+  dpa::Points grid(2, 11);
+  for (Index c = 0; c < 11; ++c) grid.col(c) = State{{0.1 * static_cast<double>(c), 0.0}};
+  const auto in = m.symbol(x0).holds_in(grid);
+  REQUIRE(in.size() == 11);
+  for (Index c = 0; c < 11; ++c) CHECK(static_cast<bool>(in[static_cast<std::size_t>(c)]) == m.symbol(x0).holds(grid.col(c)));
+  CHECK(in[1]);
+  CHECK_FALSE(in[5]);
 
   // The text: names, notfailed, and a problem from the start and goal symbols.
   const auto text = dpa::ppddl::to_text(m.domain());

@@ -318,7 +318,7 @@ public:
       for (const auto& effects : m.effects_)
         for (const auto& e : effects) masks.push_back(e.mask);
       m.factors_ = FactorSet(transitions.state_dim(), masks);
-      CandidateStreams streams(mix64(seed ^ 0x5359'4d42'4f4cULL));
+      CandidateStreams streams(splitmix64(seed ^ 0x5359'4d42'4f4cULL));
       Rng fit = task_rng(seed, Stage::symbol, UINT64_MAX);
       m.start_symbols_ = add_start_symbols(m.vocabulary_, m.factors_, Points(transitions.initial_states()), density_,
                                            config_.symbols, streams, fit);

@@ -18,50 +18,18 @@
 #endif
 
 #include "dpa/core/error.hpp"
+#include "dpa/core/random.hpp"
 #include "dpa/core/types.hpp"
 
 namespace dpa::abstraction {
 
-// splitmix64 finaliser: a bijective mix, so distinct (seed, stage, index) triples give unrelated
-// mt19937_64 seeds; the streams are what keeps results independent of the thread count.
-inline std::uint64_t mix64(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ULL;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
-  return x ^ (x >> 31);
-}
-
 // Stage tags for task_rng, so that stage k's task i never shares a stream with stage j's task i.
 enum class Stage : std::uint64_t { partition = 1, precondition, effect, symbol, grounding, goal, goal_search };
 
+// splitmix64 gives unrelated mt19937_64 seeds to distinct (seed, stage, index) triples; the
+// per-task streams are what keeps results independent of the thread count.
 inline Rng task_rng(std::uint64_t seed, Stage stage, std::uint64_t index) {
-  return Rng(mix64(mix64(seed ^ mix64(static_cast<std::uint64_t>(stage))) + index));
-}
-
-// An index uniform in [0, n) without modulo bias, written out because <random>'s distributions are
-// implementation-defined and the same seed must give the same model on every standard library.
-inline std::uint64_t uniform_below(Rng& rng, std::uint64_t n) {
-  if (n <= 1) return 0;
-  const std::uint64_t limit = UINT64_MAX - UINT64_MAX % n;
-  std::uint64_t r;
-  do r = rng();
-  while (r >= limit);
-  return r % n;
-}
-
-// k distinct positions of [0, n), ascending (partial Fisher-Yates, then sorted so that the picked
-// rows keep their data order).
-inline std::vector<Index> sample_without_replacement(Index n, Index k, Rng& rng) {
-  std::vector<Index> all(static_cast<std::size_t>(n));
-  for (Index i = 0; i < n; ++i) all[static_cast<std::size_t>(i)] = i;
-  k = std::min(k, n);
-  for (Index i = 0; i < k; ++i) {
-    auto j = i + static_cast<Index>(uniform_below(rng, static_cast<std::uint64_t>(n - i)));
-    std::swap(all[static_cast<std::size_t>(i)], all[static_cast<std::size_t>(j)]);
-  }
-  all.resize(static_cast<std::size_t>(k));
-  std::sort(all.begin(), all.end());
-  return all;
+  return Rng(splitmix64(splitmix64(seed ^ splitmix64(static_cast<std::uint64_t>(stage))) + index));
 }
 
 // At most k of `rows`, evenly spaced and in their order (all of them when there are no more than k):

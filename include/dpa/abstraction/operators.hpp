@@ -80,16 +80,7 @@ std::vector<Index> covered_rows(const std::vector<int>& symbols, const Vocabular
   for (int id : symbols) {
     auto& h = holds[static_cast<std::size_t>(id)];
     if (!h.empty()) continue;
-    const auto& symbol = vocabulary[static_cast<std::size_t>(id)];
-    for (const Points& starts : outcome_starts) {
-      Points x(static_cast<Index>(symbol.variables().size()), starts.cols());
-      for (std::size_t v = 0; v < symbol.variables().size(); ++v)
-        x.row(static_cast<Index>(v)) = starts.row(symbol.variables()[v]);
-      const Eigen::VectorXd ld = symbol.density().log_density(x);
-      std::vector<char> in(static_cast<std::size_t>(starts.cols()));
-      for (Index c = 0; c < starts.cols(); ++c) in[static_cast<std::size_t>(c)] = ld(c) >= symbol.log_density_floor();
-      h.push_back(std::move(in));
-    }
+    for (const Points& starts : outcome_starts) h.push_back(vocabulary[static_cast<std::size_t>(id)].holds_in(starts));
   }
   for (std::size_t j = 0; j < outcome_starts.size(); ++j)
     for (Index c = 0; c < outcome_starts[j].cols(); ++c) {

@@ -66,15 +66,28 @@ public:
   // log p(state restricted to the factor).
   template <typename Derived>
   double log_density(const Eigen::MatrixBase<Derived>& state) const {
-    Points x(static_cast<Index>(variables_.size()), 1);
-    for (std::size_t v = 0; v < variables_.size(); ++v) x(static_cast<Index>(v), 0) = state(variables_[v]);
-    return density_.log_density(x)(0);
+    return log_densities(state)(0);
+  }
+  // The same for each column of full low-level states, in one density call.
+  template <typename Derived>
+  Eigen::VectorXd log_densities(const Eigen::MatrixBase<Derived>& states) const {
+    Points x(static_cast<Index>(variables_.size()), states.cols());
+    for (std::size_t v = 0; v < variables_.size(); ++v) x.row(static_cast<Index>(v)) = states.row(variables_[v]);
+    return density_.log_density(x);
   }
   // Whether the symbol holds in a full low-level state: the state's factor values are at least as
   // likely as the symbol's least likely own sample.
   template <typename Derived>
   bool holds(const Eigen::MatrixBase<Derived>& state) const {
     return log_density(state) >= floor_;
+  }
+  // holds() for each column of `states`.
+  template <typename Derived>
+  std::vector<char> holds_in(const Eigen::MatrixBase<Derived>& states) const {
+    const Eigen::VectorXd ld = log_densities(states);
+    std::vector<char> out(static_cast<std::size_t>(ld.size()));
+    for (Index c = 0; c < ld.size(); ++c) out[static_cast<std::size_t>(c)] = ld(c) >= floor_;
+    return out;
   }
 
   // The comparison of §13.7 (same factor, close mean vectors, overlapping ranges).

@@ -29,6 +29,7 @@
 #include <fmt/format.h>
 
 #include "dpa/core/error.hpp"
+#include "dpa/core/random.hpp"
 #include "dpa/detail/atomic_file.hpp"
 
 namespace dpa::agent {
@@ -71,13 +72,6 @@ struct Run {
 
 namespace detail {
 
-inline std::uint64_t splitmix64(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
-
 inline std::uint64_t fnv1a64(std::string_view text) {
   std::uint64_t h = 0xcbf29ce484222325ULL;
   for (unsigned char c : text) h = (h ^ c) * 0x100000001b3ULL;
@@ -92,10 +86,10 @@ inline std::uint64_t fnv1a64(std::string_view text) {
 // repeats one run alone. splitmix64 makes nearby inputs (trial 3 and 4) give unrelated streams.
 inline std::uint64_t run_seed(std::uint64_t experiment_seed, std::string_view domain, std::string_view strategy,
                               int trial) {
-  std::uint64_t h = detail::splitmix64(experiment_seed);
-  h = detail::splitmix64(h ^ detail::fnv1a64(domain));
-  h = detail::splitmix64(h ^ detail::fnv1a64(strategy));
-  return detail::splitmix64(h ^ static_cast<std::uint64_t>(trial));
+  std::uint64_t h = splitmix64(experiment_seed);
+  h = splitmix64(h ^ detail::fnv1a64(domain));
+  h = splitmix64(h ^ detail::fnv1a64(strategy));
+  return splitmix64(h ^ static_cast<std::uint64_t>(trial));
 }
 
 // A slice k of n (1-based): runs whose grid index ≡ k-1 (mod n). Round-robin rather than blocks so

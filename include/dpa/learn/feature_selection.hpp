@@ -20,7 +20,7 @@
 #include "dpa/core/error.hpp"
 #include "dpa/core/types.hpp"
 #include "dpa/learn/detail/kernel_cache.hpp"
-#include "dpa/learn/detail/random.hpp"
+#include "dpa/core/random.hpp"
 #include "dpa/learn/detail/svm_core.hpp"
 #include "dpa/learn/model_selection.hpp"
 #include "dpa/learn/svm.hpp"
@@ -351,7 +351,7 @@ private:
       const Index want = std::min<Index>(static_cast<Index>(v.size()),
                                          std::max<Index>(std::min<Index>(static_cast<Index>(v.size()), 100),
                                                          static_cast<Index>(std::llround(double(samples) * double(v.size()) / n))));
-      detail::shuffle(v, rng);
+      dpa::shuffle(v, rng);
       v.resize(static_cast<std::size_t>(want));
     };
     take(pos);
@@ -420,7 +420,7 @@ private:
 
     std::vector<std::size_t> perm(static_cast<std::size_t>(n));
     for (std::size_t i = 0; i < perm.size(); ++i) perm[i] = i;
-    detail::shuffle(perm, rng);
+    dpa::shuffle(perm, rng);
     std::vector<double> dec(static_cast<std::size_t>(n), 0.0);
     const std::size_t l = perm.size(), k = static_cast<std::size_t>(config_.platt_folds);
     for (std::size_t f = 0; f < k; ++f) {

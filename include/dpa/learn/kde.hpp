@@ -15,7 +15,7 @@
 
 #include "dpa/core/error.hpp"
 #include "dpa/core/types.hpp"
-#include "dpa/learn/detail/random.hpp"
+#include "dpa/core/random.hpp"
 #include "dpa/learn/detail/sweep_index.hpp"
 
 namespace dpa::learn {
@@ -95,8 +95,8 @@ public:
     if (n < 0) fail("GaussianKde::sample: n = {} is negative", n);
     Points out(dim(), n);
     for (Index k = 0; k < n; ++k) {
-      const auto i = static_cast<Index>(detail::uniform_index(rng, static_cast<std::uint64_t>(points_.cols())));
-      for (Index j = 0; j < dim(); ++j) out(j, k) = points_(j, i) + h_ * detail::standard_normal(rng);
+      const auto i = static_cast<Index>(dpa::uniform_index(rng, static_cast<std::uint64_t>(points_.cols())));
+      for (Index j = 0; j < dim(); ++j) out(j, k) = points_(j, i) + h_ * dpa::standard_normal(rng);
     }
     return out;
   }

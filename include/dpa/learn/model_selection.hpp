@@ -20,7 +20,7 @@
 
 #include "dpa/core/error.hpp"
 #include "dpa/core/types.hpp"
-#include "dpa/learn/detail/random.hpp"
+#include "dpa/core/random.hpp"
 
 namespace dpa::learn {
 
@@ -43,7 +43,7 @@ inline std::vector<Fold> stratified_kfold(const Labels& y, int k, Rng* rng = nul
   std::vector<int> fold_of(static_cast<std::size_t>(n));
   Index position = 0;
   for (auto& [label, idx] : members) {
-    if (rng) detail::shuffle(idx, *rng);
+    if (rng) dpa::shuffle(idx, *rng);
     std::vector<Index> count(static_cast<std::size_t>(k), 0);
     for (std::size_t r = 0; r < idx.size(); ++r) ++count[static_cast<std::size_t>((position + Index(r)) % k)];
     position += static_cast<Index>(idx.size());

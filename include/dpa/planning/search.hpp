@@ -14,6 +14,7 @@
 
 #include "dpa/core/concepts.hpp"
 #include "dpa/core/error.hpp"
+#include "dpa/core/random.hpp"
 #include "dpa/planning/heuristics.hpp"
 #include "dpa/planning/task.hpp"
 
@@ -235,15 +236,9 @@ private:
 
     const Word* state(std::uint32_t id) const { return &pool[static_cast<std::size_t>(id) * words]; }
 
-    static std::uint64_t mix(std::uint64_t x) {  // splitmix64 finaliser
-      x += 0x9e3779b97f4a7c15ULL;
-      x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-      x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-      return x ^ (x >> 31);
-    }
     std::uint64_t hash(const Word* s) const {
       std::uint64_t h = 0;
-      for (std::size_t w = 0; w < words; ++w) h = mix(h ^ s[w]);
+      for (std::size_t w = 0; w < words; ++w) h = splitmix64(h ^ s[w]);
       return h;
     }
     std::uint32_t insert(const Word* s) { return find_or_insert(s).first; }

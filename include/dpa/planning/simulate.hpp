@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "dpa/core/error.hpp"
+#include "dpa/core/random.hpp"
 #include "dpa/core/types.hpp"
 #include "dpa/planning/search.hpp"
 #include "dpa/planning/task.hpp"
@@ -23,13 +24,9 @@ namespace dpa::planning {
 
 namespace detail {
 
-// A uniform double in [0, 1) from the top 53 bits: the same stream on every standard library, unlike
-// std::uniform_real_distribution.
-inline double unit_draw(Rng& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
-
 // The drawn outcome of action a, or -1 for "nothing happens".
 inline int draw_outcome(const Action& act, Rng& rng) {
-  double u = unit_draw(rng), cumulative = 0;
+  double u = uniform01(rng), cumulative = 0;
   for (std::size_t o = 0; o < act.outcomes.size(); ++o) {
     cumulative += act.outcomes[o].probability;
     if (u < cumulative) return static_cast<int>(o);

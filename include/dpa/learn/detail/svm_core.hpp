@@ -12,7 +12,7 @@
 
 #include "dpa/core/types.hpp"
 #include "dpa/learn/detail/kernel_cache.hpp"
-#include "dpa/learn/detail/random.hpp"
+#include "dpa/core/random.hpp"
 #include "dpa/learn/detail/smo.hpp"
 
 namespace dpa::learn::detail {
@@ -172,7 +172,7 @@ inline std::pair<double, double> platt_cv(KernelCache& kernel, std::span<const I
   const std::size_t l = points.size();
   std::vector<std::size_t> perm(l);
   for (std::size_t i = 0; i < l; ++i) perm[i] = i;
-  shuffle(perm, rng);
+  dpa::shuffle(perm, rng);
   std::vector<double> dec(l, 0.0);
   const std::size_t k = static_cast<std::size_t>(folds);
   for (std::size_t f = 0; f < k; ++f) {
