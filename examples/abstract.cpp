@@ -191,8 +191,10 @@ int main(int argc, char** argv) {
 
     const auto& ps = r.partition;
     if (ps.empty_mask_rows || ps.noise_rows || ps.tiny_pieces)
-      fmt::print("partitioning: {} empty-mask rows dropped; {} noise rows ({} attached, {} dropped); {} tiny pieces ({} attached)\n",
-                 ps.empty_mask_rows, ps.noise_rows, ps.noise_attached, ps.noise_dropped, ps.tiny_pieces, ps.tiny_attached);
+      fmt::print("partitioning: {} empty-mask rows dropped; {} noise rows ({} attached, {} in outcomes of their own, {} "
+                 "dropped); {} tiny pieces ({} attached)\n",
+                 ps.empty_mask_rows, ps.noise_rows, ps.noise_attached, ps.noise_grouped, ps.noise_dropped, ps.tiny_pieces,
+                 ps.tiny_attached);
     fmt::print("grounding: {} candidate symbols, {} pruned, {} conjunctions scored{}\n", r.grounding.candidates,
                r.grounding.pruned, r.grounding.scored,
                r.partitions_with_beam.empty() ? "" : fmt::format(", beam search in {} partitions", r.partitions_with_beam.size()));

@@ -90,19 +90,34 @@ TEST_CASE("partition: partial start overlap splits a cluster and outcomes of dif
   CHECK(parts[1].probability(0) == Approx(20.0 / 30.0));
 }
 
-TEST_CASE("partition: noise rows near a cluster join it; far ones are counted", "[abstraction][partition]") {
+TEST_CASE("partition: noise rows near a cluster join it, far ones form outcomes of their own", "[abstraction][partition]") {
   dpa::TransitionData td(1);
   for (int i = 0; i < 20; ++i) td.append(0, State{{0.1}}, State{{0.5 + 0.001 * (i % 5)}}, -1);
-  td.append(0, State{{0.1}}, State{{0.58}}, -1);  // noise, 0.076 from the cluster: attached
-  td.append(0, State{{0.1}}, State{{0.95}}, -1);  // noise, far: dropped and counted
+  td.append(0, State{{0.1}}, State{{0.54}}, -1);  // core (the cluster is within eps)
+  td.append(0, State{{0.1}}, State{{0.58}}, -1);  // border of 0.54
+  td.append(0, State{{0.1}}, State{{0.62}}, -1);  // noise, 0.04 from the border row: attached
+  td.append(0, State{{0.1}}, State{{0.75}}, -1);  // noise, 0.17 away, but with its neighbour ...
+  td.append(0, State{{0.1}}, State{{0.76}}, -1);  // ... a rare outcome of two rows
+  td.append(0, State{{0.1}}, State{{0.95}}, -1);  // noise, alone: an outcome of one row
   const dpa::test::BruteDbscan dbscan;
   PartitionStats stats;
   auto parts = partition_option(td, 0, dbscan, {}, &stats);
-  REQUIRE(parts.size() == 1);
-  CHECK(parts[0].size() == 21);
-  CHECK(stats.noise_rows == 2);
+  REQUIRE(parts.size() == 1);  // one start region: one partition with three outcomes
+  REQUIRE(parts[0].outcomes.size() == 3);
+  CHECK(parts[0].outcomes[0].rows.size() == 23);
+  CHECK(parts[0].outcomes[1].rows.size() == 2);
+  CHECK(parts[0].outcomes[2].rows.size() == 1);
+  CHECK(stats.noise_rows == 4);
   CHECK(stats.noise_attached == 1);
-  CHECK(stats.noise_dropped == 1);
+  CHECK(stats.noise_grouped == 3);
+  CHECK(stats.noise_dropped == 0);
+
+  // The reference's behaviour: far noise is dropped (and counted, never lost silently).
+  PartitionStats dropped;
+  auto strict = partition_option(td, 0, dbscan, {.group_far_noise = false}, &dropped);
+  REQUIRE(strict.size() == 1);
+  CHECK(strict[0].size() == 23);
+  CHECK(dropped.noise_dropped == 3);
 }
 
 TEST_CASE("partition: tiny pieces attach to the nearest partition or stay alone", "[abstraction][partition]") {

@@ -27,8 +27,16 @@ struct PartitionConfig {
   // (§13.3). They are attached to the nearest partition instead, or kept alone.
   Index min_cluster_size = 5;
   // An effect-clustering noise row joins the cluster of its nearest clustered row when that row is
-  // this close in the masked next-state space (2 * eps); otherwise it is dropped and counted (§13.2).
-  Scalar noise_attach_radius = 0.1;
+  // this close in the masked next-state space (DBSCAN's eps: it is then a border point in all but
+  // name). The spec suggests 2 * eps, but places a learned model must keep apart can be closer than
+  // that: in the Treasure Game the top of the home ladder and the floor below it are 0.077 apart in
+  // y, and four climbs that ended at the top, attached to the 38 that ended on the floor, taught
+  // the model that every climb reaches the top.
+  Scalar noise_attach_radius = 0.05;
+  // Noise rows farther than that from every cluster: grouped among themselves (rows within
+  // noise_attach_radius of each other, transitively) into clusters of their own, so a rare outcome
+  // stays an outcome; false drops and counts them instead (§13.2).
+  bool group_far_noise = true;
   // A tiny piece joins the partition holding the nearest start state within this distance.
   Scalar tiny_attach_radius = 0.1;
   // Two row sets whose start-state bounding boxes are farther apart than this in some variable
@@ -71,6 +79,7 @@ struct PartitionStats {
   Index empty_mask_rows = 0;     // dropped: no variable changed (nothing to cluster or model)
   Index noise_rows = 0;          // effect-clustering noise rows ...
   Index noise_attached = 0;      // ... of which joined a nearby cluster
+  Index noise_grouped = 0;       // ... of which formed clusters of their own (group_far_noise)
   Index noise_dropped = 0;       // ... of which were too far from every cluster (dropped, counted)
   Index tiny_pieces = 0;         // pieces below min_cluster_size or without a start-state cluster ...
   Index tiny_attached = 0;       // ... of which joined the nearest partition
@@ -79,6 +88,7 @@ struct PartitionStats {
     empty_mask_rows += o.empty_mask_rows;
     noise_rows += o.noise_rows;
     noise_attached += o.noise_attached;
+    noise_grouped += o.noise_grouped;
     noise_dropped += o.noise_dropped;
     tiny_pieces += o.tiny_pieces;
     tiny_attached += o.tiny_attached;
@@ -261,11 +271,32 @@ std::vector<Partition> partition_option(const TransitionData& data, OptionId opt
       if (label >= 0 && std::sqrt(best) <= config.noise_attach_radius) {
         labels(i) = -2 - label;  // attached; decoded below (kept apart so it does not chain)
         ++stats.noise_attached;
-      } else {
-        ++stats.noise_dropped;
       }
     }
-    std::vector<std::vector<Index>> clusters(static_cast<std::size_t>(k));
+    // The rest: connected groups of their own (a rare but real outcome), or dropped.
+    int groups = k;
+    const Scalar r2 = config.noise_attach_radius * config.noise_attach_radius;
+    for (Index i = 0; i < labels.size(); ++i) {
+      if (labels(i) != -1) continue;
+      if (!config.group_far_noise) {
+        ++stats.noise_dropped;
+        continue;
+      }
+      const int g = groups++;
+      labels(i) = -2 - g;
+      std::vector<Index> frontier{i};
+      while (!frontier.empty()) {
+        const Index a = frontier.back();
+        frontier.pop_back();
+        ++stats.noise_grouped;
+        for (Index j = 0; j < labels.size(); ++j)
+          if (labels(j) == -1 && (X.col(a) - X.col(j)).squaredNorm() <= r2) {
+            labels(j) = -2 - g;
+            frontier.push_back(j);
+          }
+      }
+    }
+    std::vector<std::vector<Index>> clusters(static_cast<std::size_t>(groups));
     for (Index i = 0; i < labels.size(); ++i) {
       int l = labels(i);
       if (l <= -2) l = -2 - l;
