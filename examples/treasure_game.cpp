@@ -314,6 +314,40 @@ dpa::agent::Grid make_grid(const ExperimentArgs& a) {
   return g;
 }
 
+// Where each complete trial stands at its last cycle, the first step in finding out why a figure
+// falls short: its task plan succeeded; a plan was found and never reached the goal; goal symbols
+// but no plan; goal symbols learned in some cycle and lost again; never any goal symbols (the goal
+// was not in the data, or no conjunction scored).
+std::string outcome_table(const dpa::agent::Results& results) {
+  const auto& g = results.grid();
+  std::string table =
+      "| domain | strategy | complete trials | succeeded | plan fails | no plan | goal symbols lost | never goal symbols |\n"
+      "|---|---|---|---|---|---|---|---|\n";
+  for (std::size_t d = 0; d < g.domains.size(); ++d)
+    for (std::size_t s = 0; s < g.strategies.size(); ++s) {
+      int complete = 0, succeeded = 0, fails = 0, no_plan = 0, lost = 0, never = 0;
+      for (int t = 0; t < g.trials; ++t) {
+        bool all = true, ever_goal = false;
+        for (int c = 0; c < g.cycles && all; ++c) {
+          const dpa::agent::Results::Key k{int(d), int(s), t, c};
+          all = results.rows().count(k) > 0;
+          if (all) ever_goal = ever_goal || results.number(k, "goal_symbols") > 0;
+        }
+        if (!all) continue;
+        ++complete;
+        const dpa::agent::Results::Key last{int(d), int(s), t, g.cycles - 1};
+        if (results.number(last, "success") > 0) ++succeeded;
+        else if (!ever_goal) ++never;
+        else if (results.number(last, "goal_symbols") == 0) ++lost;
+        else if (results.number(last, "task_plan_length") < 0) ++no_plan;
+        else ++fails;
+      }
+      table += fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} |\n", g.domains[d], g.strategies[s], complete,
+                           succeeded, fails, no_plan, lost, never);
+    }
+  return table;
+}
+
 // One SVG chart per domain (Figure 6: success ratio per cycle per strategy, 95% Wilson band) and a
 // summary table (markdown) of the success ratio at cycles 5, 10 and the last, with time per domain.
 std::string plot(const fs::path& folder) {
@@ -363,6 +397,7 @@ std::string plot(const fs::path& folder) {
                                                              g.domains[d], g.trials)})
         .save(folder / fmt::format("chart-{}.svg", g.domains[d]));
   }
+  table += "\n" + outcome_table(results);
   write_text(folder / "summary.md", table);
   return table;
 }
