@@ -1,4 +1,6 @@
+#include <dpa/abstraction/abstraction.hpp>
 #include <dpa/abstraction/partition.hpp>
+#include <dpa/learn/dbscan.hpp>
 
 #include <catch2/catch.hpp>
 
@@ -159,4 +161,42 @@ TEST_CASE("partition: empty masks are dropped and counted; an unknown option is 
   dpa::abstraction::PartitionConfig bad;
   bad.min_cluster_size = 0;
   CHECK_THROWS_AS(partition_option(td, 0, dbscan, bad), dpa::Error);
+}
+
+TEST_CASE("partition: a variable the option ignores does not hide a shared start region (start-set eps)",
+          "[abstraction][partition]") {
+  // The shape of a domain-3 failure. An option that climbs: from the floor at y = 0.30 it either barely
+  // moves (to 0.29) or climbs to 0.08; from y = 0.085 it barely moves (to 0.075). The third variable
+  // (a lever angle, say) is 0.00 in the first group and 0.055 in the climbs: just beyond DBSCAN's
+  // 0.05, so with the reference's one clusterer the two groups from y = 0.30 are separate start
+  // clusters, the climbs are not split off the floor moves that end near them, and the model would
+  // say that climbing at y = 0.085 may lead down to 0.29.
+  dpa::TransitionData td(3);
+  for (int k = 0; k < 4; ++k) {
+    add_rows(td, 0, State{{0.38, 0.30, 0.0}}, State{{0.38, 0.29, 0.0}}, 3);    // barely moves
+    add_rows(td, 0, State{{0.38, 0.30, 0.055}}, State{{0.38, 0.08, 0.055}}, 3);  // climbs
+    add_rows(td, 0, State{{0.20, 0.085, 0.0}}, State{{0.20, 0.075, 0.0}}, 3);  // barely moves, upstairs
+  }
+  const dpa::learn::Dbscan effects;
+  auto starts_at = [&](const dpa::abstraction::Partition& p, double y) {
+    for (auto r : p.rows())
+      if (td.state(r)(1) != Approx(y)) return false;
+    return true;
+  };
+
+  const auto fixed = partition_option(td, 0, effects, dpa::abstraction::start_set_clusterer(effects));
+  REQUIRE(fixed.size() == 2);
+  const auto& floor = starts_at(fixed[0], 0.30) ? fixed[0] : fixed[1];
+  const auto& upstairs = starts_at(fixed[0], 0.30) ? fixed[1] : fixed[0];
+  CHECK(starts_at(floor, 0.30));
+  CHECK(starts_at(upstairs, 0.085));
+  REQUIRE(floor.outcomes.size() == 2);  // from the floor: half barely move, half climb
+  CHECK(floor.probability(0) == Approx(0.5));
+  CHECK(upstairs.outcomes.size() == 1);
+
+  // The reference's single clusterer: a partition mixes both start heights.
+  const auto reference = partition_option(td, 0, effects);
+  bool mixed = false;
+  for (const auto& p : reference) mixed = mixed || (!starts_at(p, 0.30) && !starts_at(p, 0.085));
+  CHECK(mixed);
 }

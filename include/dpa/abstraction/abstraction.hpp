@@ -212,18 +212,46 @@ private:
   BuildReport report_;
 };
 
+// The clusterer of the start-set tests (SHARED and OVERLAP of partitioning) that goes with an
+// effect clusterer. The reference uses DBSCAN with eps 0.05 for both. On full start states that
+// radius fragments one start region into several clusters wherever a variable the option does not
+// care about scatters (a lever angle drawn anew within a band 0.15 wide, say), and a fragment that
+// shares no cluster is not split off: in domain 3 climbs from y = 0.30 then stayed with the tiny
+// moves that start and end on the floor at y = 0.08, and the model believed that climbing at
+// y = 0.08 leads down to y = 0.30. Eps 0.06 keeps them apart there and leaves the reference data's
+// partitions as published (40; 0.07 splits one more go_left), and stays below the game's cell height
+// (0.077), so adjacent floors are not chained. Other policies: a copy of the effect clusterer.
+inline constexpr double start_set_eps = 0.06;
+template <typename C>
+  requires dpa::Clusterer<C>
+C start_set_clusterer(const C& effects) {
+  return effects;
+}
+inline learn::Dbscan start_set_clusterer(const learn::Dbscan& effects) {
+  learn::DbscanConfig c = effects.config();
+  c.eps = std::max(c.eps, start_set_eps);
+  return learn::Dbscan(std::move(c));
+}
+
 template <typename Classifier, typename Density, typename Clusterer>
   requires ProbabilisticClassifier<Classifier> && DensityEstimator<Density> && dpa::Clusterer<Clusterer>
 class AbstractionType {
 public:
   using Model = SymbolicModel<Classifier, Density>;
 
+  // `clusterer` clusters the effects; the start-set tests use start_set_clusterer(clusterer).
   explicit AbstractionType(AbstractionConfig config = {}, Classifier classifier = Classifier{},
                            Density density = Density{}, Clusterer clusterer = Clusterer{})
+      : AbstractionType(std::move(config), std::move(classifier), std::move(density), clusterer,
+                        start_set_clusterer(clusterer)) {}
+  // With an explicit start-set clusterer (pass the effect clusterer twice for the reference's pipeline).
+  AbstractionType(AbstractionConfig config, Classifier classifier, Density density, Clusterer clusterer,
+                  Clusterer start_clusterer)
       : config_(std::move(config)),
         classifier_(std::move(classifier)),
         density_(std::move(density)),
-        clusterer_(std::move(clusterer)) {}
+        clusterer_(std::move(clusterer)),
+        start_clusterer_(std::move(start_clusterer)) {}
 
   const AbstractionConfig& config() const { return config_; }
 
@@ -247,7 +275,8 @@ public:
     // 1. partitions, options ascending.
     {
       Stopwatch w;
-      m.partitions_ = partition_all(transitions, clusterer_, config_.partition, &report.partition, threads);
+      m.partitions_ =
+          partition_all(transitions, clusterer_, start_clusterer_, config_.partition, &report.partition, threads);
       report.seconds.partition = w.seconds();
       if (config_.progress) config_.progress("partition", report.seconds.partition);
     }
@@ -394,7 +423,8 @@ private:
   AbstractionConfig config_;
   Classifier classifier_;
   Density density_;
-  Clusterer clusterer_;
+  Clusterer clusterer_;        // effects
+  Clusterer start_clusterer_;  // start-set tests
 };
 
 using Abstraction = AbstractionType<learn::PreconditionSvm, learn::GaussianKde, learn::Dbscan>;

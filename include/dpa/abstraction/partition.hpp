@@ -1,7 +1,8 @@
 // Partitioning (skills-to-symbols §3): split each option's transitions into partitions that share
 // one precondition, each with one or more probabilistic outcomes (mask + rows). Rows are grouped by
 // mask, clustered on their masked next states, split where start sets partly overlap and merged
-// where they overlap, with the Clusterer policy doing every clustering.
+// where they overlap. Two Clusterer policies do the clustering: one for the effects, one for the
+// start-set tests (the reference uses one DBSCAN for both; see start_set_eps in abstraction.hpp).
 #pragma once
 
 #include <algorithm>
@@ -40,9 +41,9 @@ struct PartitionConfig {
   // A tiny piece joins the partition holding the nearest start state within this distance.
   Scalar tiny_attach_radius = 0.1;
   // Two row sets whose start-state bounding boxes are farther apart than this in some variable
-  // cannot share a cluster (for DBSCAN: whenever this >= eps), so the clusterer is not asked. Set
-  // it to infinity for a clusterer without a neighbourhood radius.
-  Scalar separation = 0.05;
+  // cannot share a start-set cluster (for DBSCAN: whenever this >= the start-set clusterer's eps),
+  // so the clusterer is not asked. Set it to infinity for a clusterer without a neighbourhood radius.
+  Scalar separation = 0.07;
 };
 
 // One outcome of a partition: rows (ascending) that all changed exactly `mask`.
@@ -217,11 +218,12 @@ inline Scalar min_distance(const PointsView& states, std::span<const Index> a, s
 
 }  // namespace detail
 
-// Partitions of one option, in canonical order (order of each partition's first piece). Throws
+// Partitions of one option, in canonical order (order of each partition's first piece). `effects`
+// clusters the masked next states, `starts` the full start states of SHARED and OVERLAP. Throws
 // dpa::Error if the option has no transitions.
-template <typename C>
-  requires Clusterer<C>
-std::vector<Partition> partition_option(const TransitionData& data, OptionId option, const C& clusterer,
+template <typename E, typename S>
+  requires Clusterer<E> && Clusterer<S>
+std::vector<Partition> partition_option(const TransitionData& data, OptionId option, const E& effects, const S& starts_clusterer,
                                         const PartitionConfig& config = {}, PartitionStats* stats_out = nullptr) {
   using detail::Piece;
   auto option_rows = data.rows_of(option);
@@ -252,7 +254,7 @@ std::vector<Partition> partition_option(const TransitionData& data, OptionId opt
     const auto& rows = by_mask[static_cast<std::size_t>(m)];
     const Mask& mask = data.distinct_masks()[static_cast<std::size_t>(m)];
     const Points X = gather(ends, rows, mask);
-    Labels labels = detail::cluster_checked(clusterer, X, option);
+    Labels labels = detail::cluster_checked(effects, X, option);
     const int k = detail::cluster_count(labels);
     // Noise rows: nearest clustered row in the masked next-state space, within the radius.
     for (Index i = 0; i < labels.size(); ++i) {
@@ -311,7 +313,7 @@ std::vector<Partition> partition_option(const TransitionData& data, OptionId opt
       for (std::size_t i = 0; i < existing && !c.rows.empty(); ++i) {
         if (detail::separated(boxes[i], c_box, config.separation)) continue;  // shares nothing
         Piece& e = pieces[i];
-        detail::shared_rows(clusterer, starts, e.rows, c.rows, option, es, cs);
+        detail::shared_rows(starts_clusterer, starts, e.rows, c.rows, option, es, cs);
         if (detail::mixed(es)) {
           fresh.push_back(Piece{detail::rows_of(e.rows, es, true), e.mask_id, e.origin});
           e.rows = detail::rows_of(e.rows, es, false);
@@ -338,7 +340,7 @@ std::vector<Partition> partition_option(const TransitionData& data, OptionId opt
   for (std::size_t i = 0; i < n; ++i) {
     own[i] = static_cast<Index>(pieces[i].rows.size()) < config.min_cluster_size
                  ? 0
-                 : detail::start_clusters(clusterer, starts, pieces[i].rows, option);
+                 : detail::start_clusters(starts_clusterer, starts, pieces[i].rows, option);
     tiny[i] = own[i] == 0;
   }
   detail::UnionFind uf(n);
@@ -350,7 +352,7 @@ std::vector<Partition> partition_option(const TransitionData& data, OptionId opt
       if (detail::separated(boxes[i], boxes[j], config.separation)) continue;  // n(A u B) = n(A) + n(B)
       both = pieces[i].rows;
       both.insert(both.end(), pieces[j].rows.begin(), pieces[j].rows.end());
-      if (detail::start_clusters(clusterer, starts, both, option) <= std::max(own[i], own[j]))
+      if (detail::start_clusters(starts_clusterer, starts, both, option) <= std::max(own[i], own[j]))
         uf.unite(static_cast<int>(i), static_cast<int>(j));
     }
   }
@@ -405,17 +407,26 @@ std::vector<Partition> partition_option(const TransitionData& data, OptionId opt
   return out;
 }
 
-// Partitions of every option with transitions, options ascending, in parallel over options.
+// The reference's form: one clusterer for the effects and the start sets.
 template <typename C>
   requires Clusterer<C>
-std::vector<Partition> partition_all(const TransitionData& data, const C& clusterer, const PartitionConfig& config = {},
-                                     PartitionStats* stats = nullptr, int threads = 0) {
+std::vector<Partition> partition_option(const TransitionData& data, OptionId option, const C& clusterer,
+                                        const PartitionConfig& config = {}, PartitionStats* stats_out = nullptr) {
+  return partition_option(data, option, clusterer, clusterer, config, stats_out);
+}
+
+// Partitions of every option with transitions, options ascending, in parallel over options.
+template <typename E, typename S>
+  requires Clusterer<E> && Clusterer<S>
+std::vector<Partition> partition_all(const TransitionData& data, const E& effects, const S& starts,
+                                     const PartitionConfig& config = {}, PartitionStats* stats = nullptr,
+                                     int threads = 0) {
   const auto options = data.option_ids();
   std::vector<std::vector<Partition>> per(options.size());
   std::vector<PartitionStats> per_stats(options.size());
   parallel_for(static_cast<Index>(options.size()), threads, [&](Index i) {
     const auto k = static_cast<std::size_t>(i);
-    per[k] = partition_option(data, options[k], clusterer, config, &per_stats[k]);
+    per[k] = partition_option(data, options[k], effects, starts, config, &per_stats[k]);
   });
   std::vector<Partition> out;
   for (std::size_t k = 0; k < options.size(); ++k) {
@@ -423,6 +434,13 @@ std::vector<Partition> partition_all(const TransitionData& data, const C& cluste
     for (auto& p : per[k]) out.push_back(std::move(p));
   }
   return out;
+}
+
+template <typename C>
+  requires Clusterer<C>
+std::vector<Partition> partition_all(const TransitionData& data, const C& clusterer, const PartitionConfig& config = {},
+                                     PartitionStats* stats = nullptr, int threads = 0) {
+  return partition_all(data, clusterer, clusterer, config, stats, threads);
 }
 
 }  // namespace dpa::abstraction
