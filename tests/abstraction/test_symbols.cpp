@@ -1,6 +1,7 @@
 // Factors, symbols (de-duplication), the bounded conjunction search and the delete rule, each on
 // small hand-made inputs.
 #include <dpa/abstraction/factors.hpp>
+#include <dpa/abstraction/goal.hpp>
 #include <dpa/abstraction/grounding.hpp>
 #include <dpa/abstraction/operators.hpp>
 #include <dpa/abstraction/symbols.hpp>
@@ -131,4 +132,38 @@ TEST_CASE("operators: an outcome leaves exactly one true symbol per changed fact
   const std::vector<int> short_adds{1};
   CHECK_THROWS_WITH(dpa::abstraction::outcome_literals(f, v, effect, short_adds, pre_factors, pre_symbols, bad),
                     Catch::Contains("each changed factor needs one"));
+}
+
+TEST_CASE("goal completion: a factor every goal state changed the same way joins the goal", "[abstraction][goal]") {
+  // Three one-variable factors: position, key, treasure. The classifier's conjunction names only the
+  // key; the treasure is in the bag in every goal state but not at the start; the position varies
+  // (two of the four goal states are at the start position).
+  const SymbolConfig config;
+  FactorSet factors(3, std::vector<Mask>{{0}, {1}, {2}});
+  Vocabulary<Kde> v;
+  const std::vector<int> start{v.add(symbol(0, {0}, {0.2}, 1), config, true), v.add(symbol(1, {1}, {0.3}, 2), config, true),
+                               v.add(symbol(2, {2}, {0.4}, 3), config, true)};
+  const int far = v.add(symbol(0, {0}, {0.5}, 4), config);
+  const int key_used = v.add(symbol(1, {1}, {0.9}, 5), config);
+  const int treasure_away = v.add(symbol(2, {2}, {0.6}, 6), config);
+  const int treasure_in_bag = v.add(symbol(2, {2}, {0.9}, 7), config);
+  Points goals(3, 4);
+  goals << 0.2, 0.5, 0.2, 0.5,  //
+      0.9, 0.9, 0.9, 0.9,       //
+      0.9, 0.9, 0.9, 0.9;
+  dpa::abstraction::GoalConfig goal_config;
+  dpa::abstraction::Conjunction goal{{key_used}, 0.9};
+  dpa::abstraction::complete_goal(goal, goals, start, factors, v, goal_config);
+  CHECK(goal.symbols == std::vector<int>{key_used, treasure_in_bag});  // not `far`: the start position is a goal position
+  CHECK(goal.score == 0.9);
+  (void)far;
+  (void)treasure_away;
+
+  // Below the minimum number of goal states nothing is added (every factor would look constant).
+  goal_config.complete_min_positives = 5;
+  dpa::abstraction::Conjunction few{{key_used}, 0.9};
+  dpa::abstraction::complete_goal(few, goals, start, factors, v, goal_config);
+  CHECK(few.symbols == std::vector<int>{key_used});
+  CHECK_THROWS_WITH(dpa::abstraction::complete_goal(few, goals, std::vector<int>{0}, factors, v, {}),
+                    Catch::Contains("1 start symbols for 3 factors"));
 }

@@ -400,7 +400,8 @@ public:
     {
       Stopwatch w;
       if (goal_classifier)
-        m.goal_ = find_goal_symbols(*goal_classifier, m.factors_, m.vocabulary_, config_.goal, config_.grounding, &report.goal);
+        m.goal_ = find_goal_symbols(*goal_classifier, m.factors_, m.vocabulary_, config_.goal, config_.grounding,
+                                    &report.goal, m.start_symbols_);
       report.goal_found = m.goal_.has_value();
       report.seconds.goal = w.seconds();
       if (config_.progress) config_.progress("goal", report.seconds.goal);

@@ -1,10 +1,14 @@
 // Goal symbols (skills-to-symbols §9, with §13.5 and §13.12): a classifier separates goal-flagged
 // next states from all others, and the best-scoring conjunction of symbols on its factors becomes
-// the goal, but only above a minimum score; otherwise the result says "no goal".
+// the goal, but only above a minimum score; otherwise the result says "no goal". Then goal
+// completion (ours): factors that every goal state has changed from the start in the same way join
+// the goal (see GoalConfig::complete_min_positives).
 #pragma once
 
 #include <algorithm>
+#include <limits>
 #include <optional>
+#include <span>
 #include <vector>
 
 #include "dpa/abstraction/common.hpp"
@@ -24,6 +28,15 @@ struct GoalConfig {
   double min_score = 0.1;  // the best conjunction must score at least this to be used (§13.12)
   // Sample cap for the goal classifier; every positive is kept when they are the minority (§13.5).
   PreconditionConfig sampling{};
+  // Goal completion, from this many goal-flagged states on (0 = off, the paper's goal). The
+  // classifier's variable selection keeps a minimal set that separates the goal states seen so far,
+  // and of redundant variables it keeps one: in domain 3, once six escapes were seen, "at the top
+  // with the key used" separated them from every other state, the goal left out the treasure, and
+  // the planned escapes left it behind. So each factor outside the conjunction on which no goal
+  // state holds the start symbol and some symbol holds in all of them adds that symbol (of several,
+  // the one with the highest mean log density there). Too few goal states make every factor look
+  // constant (the exit's x, a lever's angle), hence the minimum.
+  int complete_min_positives = 3;
 };
 
 // The goal classifier and the states it was trained to accept (the search's context).
@@ -60,18 +73,58 @@ std::optional<GoalClassifier<Classifier>> learn_goal_classifier(const Transition
                                     gather(ends, pos_rows)};
 }
 
-// The best conjunction on the goal classifier's factors, if it scores at least min_score.
+// Goal completion (GoalConfig::complete_min_positives): `goal` gains, for each factor it lacks, the
+// symbol that holds in every goal state when the start symbol holds in none; symbols stay in factor
+// order. start_symbols: one per factor, in factor order.
+template <typename Density>
+void complete_goal(Conjunction& goal, const Points& positives, std::span<const int> start_symbols,
+                   const FactorSet& factors, const Vocabulary<Density>& vocabulary, const GoalConfig& config) {
+  if (config.complete_min_positives <= 0 || positives.cols() < config.complete_min_positives) return;
+  if (start_symbols.size() != factors.size())
+    fail("complete_goal: {} start symbols for {} factors", start_symbols.size(), factors.size());
+  auto everywhere = [&](const Symbol<Density>& s) {
+    const auto h = s.holds_in(positives);
+    return std::all_of(h.begin(), h.end(), [](char c) { return c != 0; });
+  };
+  auto nowhere = [&](const Symbol<Density>& s) {
+    const auto h = s.holds_in(positives);
+    return std::none_of(h.begin(), h.end(), [](char c) { return c != 0; });
+  };
+  std::vector<bool> present(factors.size(), false);
+  for (int s : goal.symbols) present[static_cast<std::size_t>(vocabulary[static_cast<std::size_t>(s)].factor())] = true;
+  for (std::size_t f = 0; f < factors.size(); ++f) {
+    if (present[f] || !nowhere(vocabulary[static_cast<std::size_t>(start_symbols[f])])) continue;
+    int best = -1;
+    double best_density = -std::numeric_limits<double>::infinity();
+    for (int id : vocabulary.on_factor(static_cast<int>(f))) {
+      const auto& s = vocabulary[static_cast<std::size_t>(id)];
+      if (!everywhere(s)) continue;
+      const double d = s.log_densities(positives).mean();
+      if (d > best_density) best_density = d, best = id;  // ties keep the lowest id
+    }
+    if (best >= 0) goal.symbols.push_back(best);
+  }
+  std::sort(goal.symbols.begin(), goal.symbols.end(), [&](int a, int b) {
+    return vocabulary[static_cast<std::size_t>(a)].factor() < vocabulary[static_cast<std::size_t>(b)].factor();
+  });
+}
+
+// The best conjunction on the goal classifier's factors, if it scores at least min_score, completed
+// by complete_goal (start_symbols: one per factor, in factor order; empty skips the completion).
 template <typename Classifier, typename Density>
 std::optional<Conjunction> find_goal_symbols(const GoalClassifier<Classifier>& goal, const FactorSet& factors,
                                              const Vocabulary<Density>& vocabulary, const GoalConfig& config,
-                                             const GroundingConfig& grounding, SearchStats* stats = nullptr) {
+                                             const GroundingConfig& grounding, SearchStats* stats = nullptr,
+                                             std::span<const int> start_symbols = {}) {
   const auto fs = factors.touching(goal.classifier.mask());
   auto scorer = [&](const Points& X) { return goal.classifier.probabilities(X); };
   auto all = find_conjunctions(scorer, fs, factors, vocabulary, goal.positives, config.min_score - 1e-12, grounding, stats);
   if (all.empty()) return std::nullopt;
   // argmax; ties keep the first in enumeration order
   auto best = std::max_element(all.begin(), all.end(), [](const Conjunction& a, const Conjunction& b) { return a.score < b.score; });
-  return *best;
+  Conjunction out = *best;
+  if (!start_symbols.empty()) complete_goal(out, goal.positives, start_symbols, factors, vocabulary, config);
+  return out;
 }
 
 }  // namespace dpa::abstraction
