@@ -11,7 +11,6 @@
 #include <memory>
 #include <optional>
 #include <span>
-#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -84,7 +83,9 @@ public:
     for (std::size_t s = 0; s < first.size(); ++s) U_.col(static_cast<Index>(s)) = Y.col(first[s]);
     y_.resize(static_cast<std::size_t>(n));
     for (Index i = 0; i < n; ++i) y_[static_cast<std::size_t>(i)] = y(i) == 1 ? 1 : -1;
-    for (const auto& f : stratified_kfold(y, folds)) plans_.push_back({entries(f.train), entries(f.test)});
+    // folds = 0: no fold plans (for training on all the data only); score() then refuses.
+    if (folds > 0)
+      for (const auto& f : stratified_kfold(y, folds)) plans_.push_back({entries(f.train), entries(f.test)});
   }
 
   const Points& distinct_points() const { return U_; }
@@ -142,6 +143,7 @@ public:
   // Mean over folds of the balanced accuracy at (c, gamma). Must be called for one gamma from one
   // thread at a time (the gamma's cache and warm start are not shared).
   double score(double c, double gamma, Warm* warm = nullptr) {
+    if (plans_.empty()) fail("SvmCrossValidation::score: built without folds");
     KernelCache& K = kernel(gamma);
     double total = 0;
     if (warm && warm->alpha.size() != plans_.size()) warm->alpha.assign(plans_.size(), {});
@@ -282,23 +284,17 @@ public:
     features_ = all;
     if (config_.select_features && dim_ > 1) {
       // The selection runs on a stratified subsample (the coarse search); the final tuning on all data.
-      Points Xs;
-      Labels ys;
-      const bool sub = config_.coarse_samples > 0 && X.cols() > config_.coarse_samples;
-      if (sub) std::tie(Xs, ys) = stratified_subsample(X, y, config_.coarse_samples, rng);
-      const Points& XS = sub ? Xs : X;
-      const Labels& YS = sub ? ys : y;
-      features_ = select(XS, YS, all);
+      const auto coarse = subsample_above(X, y, config_.coarse_samples, rng);
+      features_ = coarse ? select(coarse->first, coarse->second, all) : select(X, y, all);
     }
 
-    const bool sub = config_.tune_samples > 0 && X.cols() > config_.tune_samples;
-    Points Xt;
-    Labels yt;
-    if (sub) std::tie(Xt, yt) = stratified_subsample(X, y, config_.tune_samples, rng);
-    detail::SvmCrossValidation cv(X, y, features_, config_.folds, config_);
+    // The grid on a subsample when there is one; the all-data cross-validation then serves only the
+    // final fit, which needs its kernel cache and distinct points but no folds.
+    const auto sample = subsample_above(X, y, config_.tune_samples, rng);
+    detail::SvmCrossValidation cv(X, y, features_, sample ? 0 : config_.folds, config_);
     std::optional<detail::SvmCrossValidation> tune;
-    if (sub) tune.emplace(Xt, yt, features_, config_.folds, config_);
-    const auto choice = detail::grid_search_svm(sub ? *tune : cv, config_.c_grid, config_.gamma_grid,
+    if (sample) tune.emplace(sample->first, sample->second, features_, config_.folds, config_);
+    const auto choice = detail::grid_search_svm(sample ? *tune : cv, config_.c_grid, config_.gamma_grid,
                                                 config_.coarse_stride, true, config_.warm_start);
     c_ = choice.c, gamma_ = choice.gamma, cv_score_ = choice.score;
     tune.reset();  // its kernel caches
@@ -339,6 +335,12 @@ private:
     Points P(static_cast<Index>(features_.size()), X.cols());
     for (std::size_t a = 0; a < features_.size(); ++a) P.row(static_cast<Index>(a)) = X.row(features_[a]);
     return P;
+  }
+
+  // stratified_subsample(X, y, samples) when X has more than samples > 0 columns, else nothing (use X).
+  static std::optional<std::pair<Points, Labels>> subsample_above(const Points& X, const Labels& y, Index samples, Rng& rng) {
+    if (samples <= 0 || X.cols() <= samples) return std::nullopt;
+    return stratified_subsample(X, y, samples, rng);
   }
 
   // About `samples` columns with each class in proportion (at least min(n_class, 100) of each), drawn
