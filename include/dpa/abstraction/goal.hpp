@@ -82,23 +82,20 @@ void complete_goal(Conjunction& goal, const Points& positives, std::span<const i
   if (config.complete_min_positives <= 0 || positives.cols() < config.complete_min_positives) return;
   if (start_symbols.size() != factors.size())
     fail("complete_goal: {} start symbols for {} factors", start_symbols.size(), factors.size());
-  auto everywhere = [&](const Symbol<Density>& s) {
+  // In how many goal states a symbol holds.
+  auto holding = [&](const Symbol<Density>& s) {
     const auto h = s.holds_in(positives);
-    return std::all_of(h.begin(), h.end(), [](char c) { return c != 0; });
-  };
-  auto nowhere = [&](const Symbol<Density>& s) {
-    const auto h = s.holds_in(positives);
-    return std::none_of(h.begin(), h.end(), [](char c) { return c != 0; });
+    return static_cast<Index>(std::count_if(h.begin(), h.end(), [](char c) { return c != 0; }));
   };
   std::vector<bool> present(factors.size(), false);
   for (int s : goal.symbols) present[static_cast<std::size_t>(vocabulary[static_cast<std::size_t>(s)].factor())] = true;
   for (std::size_t f = 0; f < factors.size(); ++f) {
-    if (present[f] || !nowhere(vocabulary[static_cast<std::size_t>(start_symbols[f])])) continue;
+    if (present[f] || holding(vocabulary[static_cast<std::size_t>(start_symbols[f])]) > 0) continue;
     int best = -1;
     double best_density = -std::numeric_limits<double>::infinity();
     for (int id : vocabulary.on_factor(static_cast<int>(f))) {
       const auto& s = vocabulary[static_cast<std::size_t>(id)];
-      if (!everywhere(s)) continue;
+      if (holding(s) < positives.cols()) continue;
       const double d = s.log_densities(positives).mean();
       if (d > best_density) best_density = d, best = id;  // ties keep the lowest id
     }
