@@ -12,6 +12,17 @@ foreach(source IN LISTS dpa_example_sources)
   dpa_add_example(${name})
 endforeach()
 
+# The experiment runner records which code produced its results (cmake/build-revision.cmake).
+find_package(Git QUIET)
+set(dpa_revision_header ${CMAKE_CURRENT_BINARY_DIR}/generated/dpa_build_revision.hpp)
+add_custom_target(dpa_build_revision
+                  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUT=${dpa_revision_header}
+                          -DGIT_EXECUTABLE=${GIT_EXECUTABLE} -P ${PROJECT_SOURCE_DIR}/cmake/build-revision.cmake
+                  BYPRODUCTS ${dpa_revision_header}
+                  COMMENT "Recording the build revision")
+add_dependencies(treasure_game dpa_build_revision)
+target_include_directories(treasure_game PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+
 # The main program refuses bad input with a message naming the fault, a non-zero exit and no files
 # left behind (examples/tests/expect_failure.cmake).
 if(DPA_BUILD_TESTS)

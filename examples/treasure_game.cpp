@@ -31,6 +31,8 @@
 #include <dpa/planning/search.hpp>
 #include <dpa/ppddl/writer.hpp>
 
+#include "dpa_build_revision.hpp"  // DPA_BUILD_REVISION, generated at build time
+
 namespace fs = std::filesystem;
 namespace tg = dpa::envs::treasure_game;
 using dpa::agent::CycleReport;
@@ -233,9 +235,9 @@ int run_command(const RunArgs& args) {
                            "task_plan_length,seconds\n";
   int result = 0;
   with_loop(strategy, Game(map), args.protocol, steps, [&](auto& loop) {
-    fmt::print("Discover-Plan-Act on {} with {} ({} cycles, dpa_eps {}, dpa_steps {}, seed {})\n",
+    fmt::print("Discover-Plan-Act on {} with {} ({} cycles, dpa_eps {}, dpa_steps {}, seed {}; build {})\n",
                domain ? fmt::format("domain {}", domain) : args.map_file, strategy, args.cycles, args.protocol.dpa_eps,
-               steps, args.seed);
+               steps, args.seed, DPA_BUILD_REVISION);
     loop.run(args.cycles, rng, [&](const CycleReport& r) {
       const fs::path dir = args.out / fmt::format("cycle-{:02}", r.cycle + 1);
       fs::create_directories(dir);
@@ -310,6 +312,7 @@ dpa::agent::Grid make_grid(const ExperimentArgs& a) {
   g.seed = a.seed;
   g.columns = metric_columns();
   g.settings = a.protocol.describe();
+  g.build = DPA_BUILD_REVISION;
   g.validate();
   return g;
 }

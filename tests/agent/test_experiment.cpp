@@ -34,6 +34,7 @@ Grid small_grid() {
   g.seed = 2024;
   g.columns = {"success", "options", "plan"};
   g.settings = "test grid";
+  g.build = "abc123";
   return g;
 }
 
@@ -108,9 +109,17 @@ TEST_CASE("Bad grids are refused with the field named", "[experiment]") {
   g = small_grid();
   g.strategies = {"a,b"};
   CHECK_THROWS_WITH(g.validate(), Catch::Contains("comma"));
-  // the sidecar round-trips
+  g = small_grid();
+  g.build = "abc\n123";
+  CHECK_THROWS_WITH(g.validate(), Catch::Contains("build must be one line"));
+  // the sidecar round-trips, and one without a build line (written before builds were recorded) reads
   const Grid back = parse_grid(small_grid().describe(), "grid.txt");
   CHECK(back.describe() == small_grid().describe());
+  CHECK(back.build == "abc123");
+  g = small_grid();
+  g.build.clear();
+  CHECK(g.describe().find("build:") == std::string::npos);
+  CHECK(parse_grid(g.describe(), "grid.txt").build.empty());
 }
 
 TEST_CASE("An interrupted and resumed experiment writes the same results as one run straight through",
@@ -183,6 +192,11 @@ TEST_CASE("Resuming into a folder that holds another grid's results is refused",
   other = small_grid();
   other.settings = "dpa_steps=800";
   CHECK_THROWS_WITH(run_grid(other, FakeTrial{}, {.out = dir.path}), Catch::Contains("settings differ"));
+  // the same grid run by other code: its model may differ, so its rows must not join these
+  other = small_grid();
+  other.build = "0123abcd-dirty.55aa";
+  CHECK_THROWS_WITH(run_grid(other, FakeTrial{}, {.out = dir.path}),
+                    Catch::Contains("another build (abc123, this program is 0123abcd-dirty.55aa)"));
   CHECK(read(dir.path / "results.csv") == before);
 
   // results without a description are not resumed into either

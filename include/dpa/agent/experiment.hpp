@@ -48,6 +48,9 @@ struct Grid {
   std::uint64_t seed = 0;            // the experiment seed every run seed derives from
   std::vector<std::string> columns;  // the metrics each cycle reports, in CSV order
   std::string settings;              // free text (one line), e.g. "dpa_eps=4 d_steps=200"
+  // The code that produces the rows (one line, e.g. a commit), so that a folder is not resumed by a
+  // program whose model differs; empty = not recorded (grid.txt then has no build line).
+  std::string build;
 
   void validate() const;
   // The sidecar text (grid.txt): one `key: value` line per field.
@@ -222,6 +225,7 @@ inline void Grid::validate() const {
       if (c == key) fail("Grid: column '{}' is reserved for the run's key", c);
   }
   if (settings.find_first_of("\n\r") != std::string::npos) fail("Grid: settings must be one line");
+  if (build.find_first_of("\n\r") != std::string::npos) fail("Grid: build must be one line");
 }
 
 inline std::string Grid::describe() const {
@@ -229,7 +233,8 @@ inline std::string Grid::describe() const {
       "# dpa experiment grid: results in this folder belong to this grid only\n"
       "domains: {}\nstrategies: {}\ntrials: {}\ncycles: {}\nseed: {}\ncolumns: {}\nsettings: {}\n",
       detail::join_names(domains), detail::join_names(strategies), trials, cycles, seed,
-      detail::join_names(columns), settings);
+      detail::join_names(columns), settings) +
+         (build.empty() ? std::string() : fmt::format("build: {}\n", build));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -446,6 +451,7 @@ inline Grid parse_grid(std::string_view text, const std::string& source) {
   }
   g.columns = names(get("columns"));
   g.settings = get("settings");
+  if (auto it = kv.find("build"); it != kv.end()) g.build = it->second;  // optional: older folders lack it
   try {
     g.validate();
   } catch (const Error& e) {
@@ -564,7 +570,13 @@ RunnerSummary run_grid(const Grid& grid, Trial&& trial, const RunnerConfig& conf
       else if (other.cycles != grid.cycles) diff = "cycles";
       else if (other.seed != grid.seed) diff = "seed";
       else if (other.columns != grid.columns) diff = "columns";
-      else diff = "settings";
+      else if (other.settings != grid.settings) diff = "settings";
+      else if (other.build == grid.build) diff = "descriptions";
+      else
+        fail("{}: holds results of another build ({}, this program is {}), whose models may differ; use a new --out "
+             "folder",
+             config.out.string(), other.build.empty() ? "not recorded" : other.build,
+             grid.build.empty() ? "not recorded" : grid.build);
       fail("{}: holds the results of another grid (its {} differ: see {}); use a new --out folder", config.out.string(),
            diff, sidecar.string());
     }
