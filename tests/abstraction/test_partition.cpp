@@ -200,3 +200,26 @@ TEST_CASE("partition: a variable the option ignores does not hide a shared start
   for (const auto& p : reference) mixed = mixed || (!starts_at(p, 0.30) && !starts_at(p, 0.085));
   CHECK(mixed);
 }
+
+TEST_CASE("partition: the default effect clusterer keeps stops less than a cell apart as two outcomes",
+          "[abstraction][partition]") {
+  // A go_left from one place that stops at the wall (x = 0.09) or, a little further right, where the
+  // key comes within reach (x = 0.13): two outcomes the plan must tell apart. They are 0.04 apart,
+  // within the reference's eps 0.05 (one effect) and beyond the default 0.03.
+  dpa::TransitionData td(2);
+  for (int k = 0; k < 3; ++k) {
+    add_rows(td, 0, State{{0.40, 0.30}}, State{{0.09, 0.30}}, 3);
+    add_rows(td, 0, State{{0.40, 0.30}}, State{{0.13, 0.30}}, 3);
+  }
+  const auto effects = dpa::abstraction::default_effect_clusterer<dpa::learn::Dbscan>();
+  CHECK(effects.config().eps == Approx(dpa::abstraction::effect_eps));
+  const auto parts = partition_option(td, 0, effects, dpa::abstraction::start_set_clusterer(effects));
+  REQUIRE(parts.size() == 1);  // one start region ...
+  REQUIRE(parts[0].outcomes.size() == 2);  // ... with two outcomes, half each
+  CHECK(parts[0].probability(0) == Approx(0.5));
+
+  const dpa::learn::Dbscan reference;  // eps 0.05: the two stops are one effect
+  const auto chained = partition_option(td, 0, reference);
+  REQUIRE(chained.size() == 1);
+  CHECK(chained[0].outcomes.size() == 1);
+}

@@ -98,7 +98,7 @@ TEST_CASE("integration: Discover-Plan-Act on domain 1 with goal babbling succeed
   }
   // Nothing is known at first: the goal has not been seen, so there is no task plan.
   CHECK_FALSE(reports.front().success());
-  CHECK(late_successes >= 2);  // measured: cycles 7 to 10 succeed (16, 14, 13, 19 of 20) for seed 1
+  CHECK(late_successes >= 2);  // measured: cycles 8 to 10 succeed (12, 18, 15 of 20) for seed 1
   // A successful plan is at least as long as the shortest solution.
   for (const auto& r : reports)
     if (r.success()) CHECK(r.task_plan.size() >= 11);

@@ -10,6 +10,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -212,6 +213,24 @@ private:
   BuildReport report_;
 };
 
+// The default effect clusterer: DBSCAN with eps 0.03 where the reference uses 0.05. At 0.05 DBSCAN
+// chains stop positions less than a cell apart into one outcome: in domain 1 `(go_left,interact)`
+// stops at the wall (x = 0.09) and where the key comes within reach (x = 0.14-0.17) became one
+// effect, and in domain 3 `(go_down,interact)` stops on a ladder (y = 0.51) and on the floor below
+// (y = 0.54) another, so plans expected the wrong one. Rebuilt from the same loop data at three build
+// seeds, runs reaching the goal of 20 went from 0, 0, 0 to 17, 0, 17 (domain 1, eps 0.02-0.04 alike)
+// and from 0, 0, 18 to 0, 18, 19 (domain 3, eps 0.03). The reference data's 40 partitions are the
+// same for every eps from 0.02 to 0.05. Other policies: default-constructed.
+inline constexpr double effect_eps = 0.03;
+template <typename C>
+  requires dpa::Clusterer<C>
+C default_effect_clusterer() {
+  if constexpr (std::is_same_v<C, learn::Dbscan>)
+    return learn::Dbscan({.eps = effect_eps});
+  else
+    return C{};
+}
+
 // The clusterer of the start-set tests (SHARED and OVERLAP of partitioning) that goes with an
 // effect clusterer. The reference uses DBSCAN with eps 0.05 for both. On full start states that
 // radius fragments one start region into several clusters wherever a variable the option does not
@@ -241,7 +260,8 @@ public:
 
   // `clusterer` clusters the effects; the start-set tests use start_set_clusterer(clusterer).
   explicit AbstractionType(AbstractionConfig config = {}, Classifier classifier = Classifier{},
-                           Density density = Density{}, Clusterer clusterer = Clusterer{})
+                           Density density = Density{},
+                           Clusterer clusterer = default_effect_clusterer<Clusterer>())
       : AbstractionType(std::move(config), std::move(classifier), std::move(density), clusterer,
                         start_set_clusterer(clusterer)) {}
   // With an explicit start-set clusterer (pass the effect clusterer twice for the reference's pipeline).
