@@ -73,8 +73,10 @@ TEST_CASE("reference: the Treasure Game run", "[abstraction][reference]") {
     const auto& m = ref->model;
     CHECK(m.symbol_count() >= 20);
     CHECK(m.symbol_count() <= 45);
-    CHECK(m.actions().size() >= 150);
-    CHECK(m.actions().size() <= 700);
+    // The reference domain has 372 actions; ours fewer, because a precondition symbol must hold
+    // where the option was executed (GroundingConfig::require_support; 326 without).
+    CHECK(m.actions().size() >= 50);
+    CHECK(m.actions().size() <= 400);
     const auto domain = m.domain();
     for (const auto& a : domain.actions) {
       REQUIRE(!a.precondition.empty());
@@ -91,6 +93,25 @@ TEST_CASE("reference: the Treasure Game run", "[abstraction][reference]") {
       for (const auto& o : a.outcomes) units += std::lround(o.probability * 1000);
       CHECK(units == 1000);
     }
+  }
+  SECTION("precondition symbols hold where their partition's option was executed") {
+    const auto& m = ref->model;
+    const auto& states = ref->data.transitions.states();
+    int checked = 0;
+    for (const auto& a : m.actions()) {
+      const auto& rows = m.partitions().at(static_cast<std::size_t>(a.partition)).rows();
+      for (int s : a.precondition) {
+        bool held = false;
+        for (auto r : rows) held = held || m.holds(s, states.col(r));
+        // The exception: no symbol of the factor holds in any start state, so none is preferred.
+        bool factor_described = false;
+        for (int other : m.vocabulary().on_factor(m.symbol(s).factor()))
+          for (auto r : rows) factor_described = factor_described || m.holds(other, states.col(r));
+        CHECK((held || !factor_described));
+        ++checked;
+      }
+    }
+    CHECK(checked > 0);
   }
   SECTION("walking changes x, and picks up the key or the treasure, nothing else") {
     const auto& m = ref->model;

@@ -91,6 +91,7 @@ TEST_CASE("grounding: pruning, full product and beam find the same accepted conj
   context.setConstant(0.5);
   const std::vector<int> factors{0, 1, 2};
   dpa::abstraction::GroundingConfig g;
+  g.require_support = false;  // the context sits at 0.5 only; this case is about score pruning and the beam
   dpa::abstraction::SearchStats full_stats, beam_stats;
   auto full = dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g, &full_stats);
   REQUIRE(full.size() == 1);
@@ -111,6 +112,49 @@ TEST_CASE("grounding: pruning, full product and beam find the same accepted conj
   auto none = dpa::abstraction::find_conjunctions([](const Points& X) { return Eigen::VectorXd::Zero(X.cols()).eval(); },
                                                   factors, f, v, context, g.low_threshold, g);
   CHECK(none.empty());
+}
+
+TEST_CASE("grounding: a symbol that holds in no context state is not a candidate", "[abstraction][grounding]") {
+  const SymbolConfig config;
+  Vocabulary<Kde> v;
+  FactorSet f(2, std::vector<Mask>{{0}, {1}});
+  std::uint64_t seed = 1;
+  for (double centre : {0.1, 0.3, 0.5}) v.add(symbol(0, {0}, {centre}, seed++), config);
+  // A smooth classifier that extrapolates: x0 anywhere below 0.6 looks like a start state.
+  auto scorer = [](const Points& X) {
+    Eigen::VectorXd p(X.cols());
+    for (dpa::Index i = 0; i < X.cols(); ++i) p(i) = X(0, i) < 0.6 ? 0.99 : 0.0;
+    return p;
+  };
+  // The option was only ever executed from x0 = 0.5 (the context: its start states).
+  Points context(2, 3);
+  context << 0.495, 0.5, 0.505, 0.2, 0.7, 0.4;
+  const std::vector<int> factors{0};
+  dpa::abstraction::GroundingConfig g;
+  REQUIRE(g.require_support);  // the default
+  dpa::abstraction::SearchStats stats;
+  auto found = dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g, &stats);
+  REQUIRE(found.size() == 1);
+  CHECK(found[0].symbols == std::vector<int>{2});
+  CHECK(stats.candidates == 3);
+  CHECK(stats.unsupported == 2);
+  CHECK(stats.pruned == 2);
+
+  // The reference trusts the classifier everywhere: all three are preconditions.
+  g.require_support = false;
+  dpa::abstraction::SearchStats ref_stats;
+  auto trusted = dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g, &ref_stats);
+  REQUIRE(trusted.size() == 3);
+  CHECK(ref_stats.unsupported == 0);
+
+  // No symbol holds anywhere the option ran (x0 = 0.2, between the learned stops): the classifier is
+  // all there is, so every candidate stays.
+  Points between(2, 2);
+  between << 0.2, 0.2, 0.5, 0.6;
+  g.require_support = true;
+  dpa::abstraction::SearchStats between_stats;
+  CHECK(dpa::abstraction::find_conjunctions(scorer, factors, f, v, between, g.low_threshold, g, &between_stats).size() == 3);
+  CHECK(between_stats.unsupported == 0);
 }
 
 TEST_CASE("operators: an outcome leaves exactly one true symbol per changed factor", "[abstraction][operators]") {

@@ -32,6 +32,13 @@ struct GroundingConfig {
   // start states (on the other factors) scores at least this (low_threshold / 2, §13.9b).
   double prune_threshold = 0.05;
   Index prune_context = 256;      // positive start states used for pruning and as filler
+  // A candidate symbol is also dropped when it holds in none of the context states (the partition's
+  // own start states; for a goal, the states the goal classifier accepts), unless no symbol of its
+  // factor holds in any of them. An SVM extrapolates smoothly past its data: with no negatives
+  // beside a ladder's start states, (go_up) scored 0.88 from a stop 0.06 left of every start it was
+  // learned from, and plans climbed from there and failed. Off = the reference, which trusts the
+  // classifier everywhere (on its Treasure Game data: 326 actions, against 79 with support).
+  bool require_support = true;
   Index max_combinations = 4096;  // above this product, beam search over factors
   Index beam_width = 64;
   Index batch = 64;  // conjunctions per classifier call
@@ -53,12 +60,14 @@ struct Conjunction {
 
 struct SearchStats {
   Index candidates = 0;  // candidate symbols before pruning
-  Index pruned = 0;
+  Index pruned = 0;       // by score (includes the unsupported)
+  Index unsupported = 0;  // held in no context state (require_support)
   Index scored = 0;  // conjunctions (full or partial) scored
   bool beam = false;  // the product exceeded the cap
   void add(const SearchStats& o) {
     candidates += o.candidates;
     pruned += o.pruned;
+    unsupported += o.unsupported;
     scored += o.scored;
     beam = beam || o.beam;
   }
@@ -135,8 +144,24 @@ std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const
   // (b) pruning: a candidate survives if some pairing with a positive start state scores enough.
   std::vector<std::vector<int>> cand(F);
   for (std::size_t k = 0; k < F; ++k) {
-    const auto all = vocabulary.on_factor(factor_ids[k]);
+    auto all = vocabulary.on_factor(factor_ids[k]);
     stats.candidates += static_cast<Index>(all.size());
+    if (config.require_support) {
+      std::vector<int> supported;
+      for (int id : all) {
+        const auto in = vocabulary[static_cast<std::size_t>(id)].holds_in(context);
+        if (std::find(in.begin(), in.end(), char{1}) != in.end()) supported.push_back(id);
+      }
+      // When no symbol of the factor holds in any context state (starts the vocabulary does not
+      // describe, such as a stop between two learned ones), the classifier is all there is to go
+      // on: keep every candidate rather than leave the partition without an action.
+      if (!supported.empty()) {
+        const auto dropped = static_cast<Index>(all.size() - supported.size());
+        stats.unsupported += dropped;
+        stats.pruned += dropped;
+        all = std::move(supported);
+      }
+    }
     if (all.empty()) continue;
     const Index m = prune_context.cols();
     Points X(context.rows(), static_cast<Index>(all.size()) * m);
