@@ -73,10 +73,8 @@ TEST_CASE("reference: the Treasure Game run", "[abstraction][reference]") {
     const auto& m = ref->model;
     CHECK(m.symbol_count() >= 20);
     CHECK(m.symbol_count() <= 45);
-    // The reference domain has 372 actions; ours fewer, because a precondition symbol must hold
-    // where the option was executed (GroundingConfig::require_support; 326 without).
-    CHECK(m.actions().size() >= 50);
-    CHECK(m.actions().size() <= 400);
+    CHECK(m.actions().size() >= 150);  // the reference domain has 372
+    CHECK(m.actions().size() <= 700);
     const auto domain = m.domain();
     for (const auto& a : domain.actions) {
       REQUIRE(!a.precondition.empty());
@@ -94,12 +92,19 @@ TEST_CASE("reference: the Treasure Game run", "[abstraction][reference]") {
       CHECK(units == 1000);
     }
   }
-  SECTION("precondition symbols hold where their partition's option was executed") {
-    const auto& m = ref->model;
+  SECTION("with require_support, precondition symbols hold where their option was executed") {
+    auto config = reference_config(2);
+    config.grounding.require_support = true;
+    dpa::Rng rng(0);
+    const auto m = dpa::Abstraction(config).build(ref->data.initiation, ref->data.transitions, rng);
+    CHECK(m.partitions().size() == ref->model.partitions().size());
+    CHECK(m.actions().size() < ref->model.actions().size());  // measured: 79 against 326
     const auto& states = ref->data.transitions.states();
     int checked = 0;
+    std::set<int> partitions_with_actions;
     for (const auto& a : m.actions()) {
-      const auto& rows = m.partitions().at(static_cast<std::size_t>(a.partition)).rows();
+      partitions_with_actions.insert(a.partition);
+      const auto rows = m.partitions().at(static_cast<std::size_t>(a.partition)).rows();
       for (int s : a.precondition) {
         bool held = false;
         for (auto r : rows) held = held || m.holds(s, states.col(r));
@@ -112,6 +117,7 @@ TEST_CASE("reference: the Treasure Game run", "[abstraction][reference]") {
       }
     }
     CHECK(checked > 0);
+    CHECK(partitions_with_actions.size() == m.partitions().size());  // no partition left without one
   }
   SECTION("walking changes x, and picks up the key or the treasure, nothing else") {
     const auto& m = ref->model;

@@ -91,7 +91,6 @@ TEST_CASE("grounding: pruning, full product and beam find the same accepted conj
   context.setConstant(0.5);
   const std::vector<int> factors{0, 1, 2};
   dpa::abstraction::GroundingConfig g;
-  g.require_support = false;  // the context sits at 0.5 only; this case is about score pruning and the beam
   dpa::abstraction::SearchStats full_stats, beam_stats;
   auto full = dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g, &full_stats);
   REQUIRE(full.size() == 1);
@@ -131,7 +130,7 @@ TEST_CASE("grounding: a symbol that holds in no context state is not a candidate
   context << 0.495, 0.5, 0.505, 0.2, 0.7, 0.4;
   const std::vector<int> factors{0};
   dpa::abstraction::GroundingConfig g;
-  REQUIRE(g.require_support);  // the default
+  g.require_support = true;
   dpa::abstraction::SearchStats stats;
   auto found = dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g, &stats);
   REQUIRE(found.size() == 1);

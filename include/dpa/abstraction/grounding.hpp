@@ -32,13 +32,15 @@ struct GroundingConfig {
   // start states (on the other factors) scores at least this (low_threshold / 2, §13.9b).
   double prune_threshold = 0.05;
   Index prune_context = 256;      // positive start states used for pruning and as filler
-  // A candidate symbol is also dropped when it holds in none of the context states (the partition's
-  // own start states; for a goal, the states the goal classifier accepts), unless no symbol of its
-  // factor holds in any of them. An SVM extrapolates smoothly past its data: with no negatives
-  // beside a ladder's start states, (go_up) scored 0.88 from a stop 0.06 left of every start it was
-  // learned from, and plans climbed from there and failed. Off = the reference, which trusts the
-  // classifier everywhere (on its Treasure Game data: 326 actions, against 79 with support).
-  bool require_support = true;
+  // Support: a candidate symbol is also dropped when it holds in none of the context states (the
+  // partition's own start states; for a goal, the states the goal classifier accepts), unless no
+  // symbol of its factor holds in any of them. An SVM extrapolates smoothly past its data: with no
+  // negatives beside a ladder's start states, (go_up) scored 0.88 from a stop 0.06 left of every
+  // start it was learned from, and plans climbed from there and failed. Off by default, as in the
+  // reference, which trusts the classifier everywhere: switching it on changes every trajectory of
+  // the loop, and the published grid was run without it (on the reference Treasure Game data it
+  // keeps 79 of 326 actions, and the task plan is the same).
+  bool require_support = false;
   Index max_combinations = 4096;  // above this product, beam search over factors
   Index beam_width = 64;
   Index batch = 64;  // conjunctions per classifier call
