@@ -55,15 +55,19 @@ struct Protocol {
   int replan_runs = 20;
   int target_attempts = 21;
   double sigma = 0.1;
+  bool resolve_conflicts = false;  // PreconditionSvmConfig::resolve_conflicts
+  bool require_support = false;    // GroundingConfig::require_support, in the model and the goal translation
   int abstraction_threads = 0;  // 0 = OpenMP's default
 
   int steps_for(int domain) const { return dpa_steps > 0 ? dpa_steps : tg::paper_dpa_steps[domain - 1]; }
   // What changes results; stored in the experiment's grid.txt so that resuming checks it.
   std::string describe() const {
+    // The opt-in rules are named only when on, so the description of a default grid stays as it was.
     return fmt::format("dpa_eps={} dpa_steps={} d_eps={} d_steps={} check_runs={} replan_runs={} target_attempts={} "
-                       "sigma={} planner=astar-hmax-most-likely",
+                       "sigma={} planner=astar-hmax-most-likely{}{}",
                        dpa_eps, dpa_steps > 0 ? std::to_string(dpa_steps) : "paper", d_eps, d_steps, check_runs,
-                       replan_runs, target_attempts, sigma);
+                       replan_runs, target_attempts, sigma, resolve_conflicts ? " resolve_conflicts" : "",
+                       require_support ? " require_support" : "");
   }
 };
 
@@ -76,13 +80,17 @@ dpa::agent::DiscoverPlanActConfig loop_config(const Protocol& p, int domain_step
   c.check_runs = p.check_runs;
   c.replan_runs = p.replan_runs;
   c.target_attempts = p.target_attempts;
+  c.translation.search.require_support = p.require_support;
   return c;
 }
 
 TgAbstraction make_abstraction(const Protocol& p) {
   dpa::AbstractionConfig config;
   config.threads = p.abstraction_threads;
-  return TgAbstraction(config);
+  config.grounding.require_support = p.require_support;
+  dpa::learn::PreconditionSvmConfig svm;
+  svm.resolve_conflicts = p.resolve_conflicts;
+  return TgAbstraction(config, dpa::learn::PreconditionSvm(svm));
 }
 
 // Canonical strategy names; the long forms are accepted too.
@@ -467,6 +475,10 @@ int main(int argc, char** argv) {
     cmd->add_option("--check-runs", p.check_runs, "open-loop executions of the task plan per cycle");
     cmd->add_option("--replan-runs", p.replan_runs, "closed-loop (replanning) executions per cycle");
     cmd->add_option("--sigma", p.sigma, "distance babbling noise per dimension");
+    cmd->add_flag("--resolve-conflicts", p.resolve_conflicts,
+                  "add precondition variables that resolve label conflicts (off by default)");
+    cmd->add_flag("--require-support", p.require_support,
+                  "a precondition symbol must hold in one of its partition's start states (off by default)");
   };
 
   RunArgs run;

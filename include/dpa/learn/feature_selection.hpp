@@ -18,8 +18,9 @@
 
 #include "dpa/core/error.hpp"
 #include "dpa/core/types.hpp"
-#include "dpa/learn/detail/kernel_cache.hpp"
 #include "dpa/core/random.hpp"
+#include "dpa/learn/conflict_features.hpp"
+#include "dpa/learn/detail/kernel_cache.hpp"
 #include "dpa/learn/detail/svm_core.hpp"
 #include "dpa/learn/model_selection.hpp"
 #include "dpa/learn/svm.hpp"
@@ -33,6 +34,11 @@ struct PreconditionSvmConfig {
   double removal_threshold = 0.02;   // keep a variable whose removal costs more than this
   double addition_threshold = 0.001; // add a variable that gains more than this
   bool select_features = true;       // false: use every variable
+  // After the selection, add the variables that resolve label conflicts among the selected ones
+  // (conflict_features.hpp): what a variable that matters only in a small region needs. Off by
+  // default: the published grid and the README's figures were measured without it.
+  bool resolve_conflicts = false;
+  ConflictConfig conflicts{};
   int platt_folds = 5;
   // How the search is made fast. The exhaustive search of the reference is coarse_samples = 0,
   // tune_samples = 0, coarse_stride = 1, warm_start = false; the defaults keep its cross-validated
@@ -278,6 +284,7 @@ public:
     if (std::min(n_pos, n_neg) < 1 || X.cols() < config_.folds)
       fail("PreconditionSvm::fit: {} points cannot fill {} folds", X.cols(), config_.folds);
     dim_ = X.rows();
+    conflicts_ = {};
     std::vector<int> all(static_cast<std::size_t>(dim_));
     for (int j = 0; j < static_cast<int>(dim_); ++j) all[static_cast<std::size_t>(j)] = j;
 
@@ -286,6 +293,10 @@ public:
       // The selection runs on a stratified subsample (the coarse search); the final tuning on all data.
       const auto coarse = subsample_above(X, y, config_.coarse_samples, rng);
       features_ = coarse ? select(coarse->first, coarse->second, all) : select(X, y, all);
+    }
+    if (config_.resolve_conflicts && dim_ > 1) {
+      Rng shuffles(rng());  // one draw, so the later draws do not depend on how many shuffles ran
+      features_ = resolve_label_conflicts(X, y, features_, config_.conflicts, shuffles, &conflicts_);
     }
 
     // The grid on a subsample when there is one; the all-data cross-validation then serves only the
@@ -310,6 +321,8 @@ public:
   double cv_balanced_accuracy() const { return cv_score_; }
   const RbfSvm& classifier() const { return svm_; }
   Index dim() const { return dim_; }
+  // What the conflict pass found (empty unless config().resolve_conflicts).
+  const ConflictReport& conflicts() const { return conflicts_; }
 
   double probability(const State& x) const {
     check(x.rows(), "probability");
@@ -449,6 +462,7 @@ private:
   PreconditionSvmConfig config_;
   Index dim_ = 0;
   std::vector<int> features_;
+  ConflictReport conflicts_;
   double c_ = 0, gamma_ = 0, cv_score_ = 0;
   RbfSvm svm_;
 };
