@@ -1,0 +1,99 @@
+#include <dpa/learn/conflict_features.hpp>
+#include <dpa/learn/feature_selection.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <catch2/catch.hpp>
+
+#include <dpa/core/error.hpp>
+#include <dpa/core/random.hpp>
+
+namespace {
+using dpa::Index;
+using dpa::Labels;
+using dpa::Points;
+using dpa::learn::ConflictConfig;
+using dpa::learn::ConflictReport;
+using dpa::learn::resolve_label_conflicts;
+
+// Variable 0 a position on a grid of ten (like the game's x), variable 1 a lever (0.05 or 0.95),
+// variable 2 uniform noise. Positives: the left half, and position 0.75 when `lever_decides` and the
+// lever is up (else position 0.75 is a coin flip: a stochastic cell no variable explains).
+std::pair<Points, Labels> lever_problem(Index n, bool lever_decides, dpa::Rng& rng) {
+  Points X(3, n);
+  Labels y(n);
+  for (Index i = 0; i < n; ++i) {
+    X(0, i) = (std::floor(dpa::uniform01(rng) * 10) + 0.5) / 10;
+    X(1, i) = dpa::uniform01(rng) < 0.5 ? 0.05 : 0.95;
+    X(2, i) = dpa::uniform01(rng);
+    const bool left = X(0, i) < 0.5;
+    const bool at_door = std::abs(X(0, i) - 0.75) < 1e-9;
+    const bool open = lever_decides ? X(1, i) > 0.5 : dpa::uniform01(rng) < 0.5;
+    y(i) = left || (at_door && open);
+  }
+  return {X, y};
+}
+}  // namespace
+
+TEST_CASE("resolve_label_conflicts adds the variable that decides a small region, not noise", "[conflicts]") {
+  dpa::Rng data_rng(5), rng(9);
+  const auto [X, y] = lever_problem(2000, true, data_rng);
+  ConflictReport report;
+  const auto features = resolve_label_conflicts(X, y, {0}, ConflictConfig{}, rng, &report);
+  CHECK(features == std::vector<int>{0, 1});
+  CHECK(report.added == std::vector<int>{1});
+  // The one conflicting cell is position 0.75 (about a tenth of the points).
+  CHECK(report.conflict_cells == 1);
+  CHECK(report.conflict_points > 100);
+  CHECK(report.conflict_points < 300);
+  // Already resolved: nothing to add, no conflict left.
+  ConflictReport again;
+  CHECK(resolve_label_conflicts(X, y, {0, 1}, ConflictConfig{}, rng, &again) == std::vector<int>{0, 1});
+  CHECK(again.conflict_cells == 0);
+  CHECK(again.added.empty());
+}
+
+TEST_CASE("resolve_label_conflicts adds nothing where the labels are a coin flip", "[conflicts]") {
+  dpa::Rng data_rng(5), rng(9);
+  const auto [X, y] = lever_problem(2000, false, data_rng);
+  ConflictReport report;
+  CHECK(resolve_label_conflicts(X, y, {0}, ConflictConfig{}, rng, &report) == std::vector<int>{0});
+  CHECK(report.conflict_cells == 1);
+  CHECK(report.added.empty());
+}
+
+TEST_CASE("resolve_label_conflicts rejects bad settings and mismatched labels", "[conflicts]") {
+  dpa::Rng data_rng(5), rng(9);
+  const auto [X, y] = lever_problem(100, true, data_rng);
+  ConflictConfig bad;
+  bad.cell = 0;
+  CHECK_THROWS_AS(resolve_label_conflicts(X, y, {0}, bad, rng), dpa::Error);
+  bad = {};
+  bad.purity = 0.4;
+  CHECK_THROWS_AS(resolve_label_conflicts(X, y, {0}, bad, rng), dpa::Error);
+  bad = {};
+  bad.permutations = 0;
+  CHECK_THROWS_AS(resolve_label_conflicts(X, y, {0}, bad, rng), dpa::Error);
+  CHECK_THROWS_WITH(resolve_label_conflicts(X, Labels(y.head(50)), {0}, ConflictConfig{}, rng),
+                    Catch::Contains("50 labels for 100 points"));
+}
+
+TEST_CASE("PreconditionSvm with resolve_conflicts learns the lever's region", "[conflicts][feature_selection]") {
+  dpa::Rng data_rng(5);
+  const auto [X, y] = lever_problem(2000, true, data_rng);
+  dpa::learn::PreconditionSvm svm({.resolve_conflicts = true});
+  dpa::Rng rng(3);
+  svm.fit(X, y, rng);
+  const auto& f = svm.features();
+  REQUIRE(std::find(f.begin(), f.end(), 0) != f.end());
+  REQUIRE(std::find(f.begin(), f.end(), 1) != f.end());
+  dpa::State door_closed(3), door_open(3), left(3);
+  door_closed << 0.75, 0.05, 0.5;
+  door_open << 0.75, 0.95, 0.5;
+  left << 0.25, 0.05, 0.5;
+  CHECK(svm.probability(door_closed) < 0.5);
+  CHECK(svm.probability(door_open) > 0.5);
+  CHECK(svm.probability(left) > 0.5);
+}
