@@ -78,6 +78,10 @@ TEST_CASE("resolve_label_conflicts rejects bad settings and mismatched labels", 
   CHECK_THROWS_AS(resolve_label_conflicts(X, y, {0}, bad, rng), dpa::Error);
   CHECK_THROWS_WITH(resolve_label_conflicts(X, Labels(y.head(50)), {0}, ConflictConfig{}, rng),
                     Catch::Contains("50 labels for 100 points"));
+  CHECK_THROWS_WITH(resolve_label_conflicts(X, y, {3}, ConflictConfig{}, rng), Catch::Contains("feature 3 of a 3-variable"));
+  Points with_nan = X;
+  with_nan(2, 7) = std::nan("");
+  CHECK_THROWS_WITH(resolve_label_conflicts(with_nan, y, {0}, ConflictConfig{}, rng), Catch::Contains("NaN"));
 }
 
 TEST_CASE("PreconditionSvm with resolve_conflicts learns the lever's region", "[conflicts][feature_selection]") {

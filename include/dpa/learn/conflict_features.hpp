@@ -115,6 +115,9 @@ inline std::vector<int> resolve_label_conflicts(const Points& X, const Labels& y
   if (!(config.purity > 0.5 && config.purity <= 1)) fail("ConflictConfig: purity = {} must be in (0.5, 1]", config.purity);
   if (config.permutations < 1) fail("ConflictConfig: permutations = {} must be >= 1", config.permutations);
   if (y.size() != X.cols()) fail("resolve_label_conflicts: {} labels for {} points", y.size(), X.cols());
+  if (!X.allFinite()) fail("resolve_label_conflicts: X holds a NaN or infinite value");
+  for (int f : features)
+    if (f < 0 || f >= X.rows()) fail("resolve_label_conflicts: feature {} of a {}-variable state", f, X.rows());
   std::sort(features.begin(), features.end());
   ConflictReport local;
   ConflictReport& rep = report ? *report : local;
