@@ -57,17 +57,20 @@ struct Protocol {
   double sigma = 0.1;
   bool resolve_conflicts = false;  // PreconditionSvmConfig::resolve_conflicts
   bool require_support = false;    // GroundingConfig::require_support, in the model and the goal translation
+  int goal_states = 5;  // DiscoverPlanActConfig::goal_translation_states (0 = the reference: classifier only)
   int abstraction_threads = 0;  // 0 = OpenMP's default
 
   int steps_for(int domain) const { return dpa_steps > 0 ? dpa_steps : tg::paper_dpa_steps[domain - 1]; }
   // What changes results; stored in the experiment's grid.txt so that resuming checks it.
   std::string describe() const {
-    // The opt-in rules are named only when on, so the description of a default grid stays as it was.
+    // The opt-in rules are named only when on. Grids measured before the goal-state translation
+    // existed have no goal_states entry, so they are not resumed with it (their cycles had none).
     return fmt::format("dpa_eps={} dpa_steps={} d_eps={} d_steps={} check_runs={} replan_runs={} target_attempts={} "
-                       "sigma={} planner=astar-hmax-most-likely{}{}",
+                       "sigma={} planner=astar-hmax-most-likely{}{}{}",
                        dpa_eps, dpa_steps > 0 ? std::to_string(dpa_steps) : "paper", d_eps, d_steps, check_runs,
                        replan_runs, target_attempts, sigma, resolve_conflicts ? " resolve_conflicts" : "",
-                       require_support ? " require_support" : "");
+                       require_support ? " require_support" : "",
+                       goal_states > 0 ? fmt::format(" goal_states={}", goal_states) : "");
   }
 };
 
@@ -81,6 +84,7 @@ dpa::agent::DiscoverPlanActConfig loop_config(const Protocol& p, int domain_step
   c.replan_runs = p.replan_runs;
   c.target_attempts = p.target_attempts;
   c.translation.search.require_support = p.require_support;
+  c.goal_translation_states = p.goal_states;
   return c;
 }
 
@@ -133,6 +137,7 @@ void check_protocol(const Protocol& p, int cycles) {
     dpa::fail("--dpa-eps ({}) must be >= 1, --dpa-steps ({}), --d-eps ({}) and --d-steps ({}) >= 0", p.dpa_eps,
               p.dpa_steps, p.d_eps, p.d_steps);
   if (!(p.sigma >= 0)) dpa::fail("--sigma {}: must be >= 0", p.sigma);
+  if (p.goal_states < 0) dpa::fail("--goal-states {}: must be >= 0", p.goal_states);
 }
 
 // Creates the folder and proves it is writable before any work starts (a failure after an hour of
@@ -191,8 +196,8 @@ std::string one_line(const CycleReport& r) {
   return fmt::format("cycle {:>2}: options {:>2} transitions {:>6} symbols {:>3} actions {:>4} | ω^EX {:>2} | ω^g {} | "
                      "success {} ({}/{} runs, replanning {}/{}) | {:.1f}s",
                      r.cycle + 1, r.options, r.transitions, r.symbols, r.actions, r.exploration_plan.size(),
-                     r.task_plan_found ? fmt::format("{:>2} options", r.task_plan.size())
-                                       : (r.goal_symbols ? "no plan   " : "no goal   "),
+                     r.task_plan_found ? fmt::format("{:>2} options{}", r.task_plan.size(), r.goal_translated ? "*" : " ")
+                                       : (r.goal_symbols ? "no plan    " : "no goal    "),
                      r.success() ? "yes" : "no ", r.check_successes, r.check_runs, r.replan_successes, r.replan_runs,
                      r.seconds.total);
 }
@@ -479,6 +484,8 @@ int main(int argc, char** argv) {
                   "add precondition variables that resolve label conflicts (off by default)");
     cmd->add_flag("--require-support", p.require_support,
                   "a precondition symbol must hold in one of its partition's start states (off by default)");
+    cmd->add_option("--goal-states", p.goal_states,
+                    "without goal symbols from the model, translate up to this many goal states (0 = off)");
   };
 
   RunArgs run;

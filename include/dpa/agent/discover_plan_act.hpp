@@ -4,6 +4,7 @@
 // planning ω^g to the task goal and executing it in the environment. The only place that knows the order.
 #pragma once
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -21,6 +22,7 @@
 #include "dpa/core/concepts.hpp"
 #include "dpa/core/dataset.hpp"
 #include "dpa/core/error.hpp"
+#include "dpa/core/random.hpp"
 #include "dpa/core/types.hpp"
 #include "dpa/options/discovery.hpp"
 #include "dpa/options/explore.hpp"
@@ -47,6 +49,14 @@ struct DiscoverPlanActConfig {
   int replan_runs = 20;
   int max_replans = 20;  // per run
   StateToSymbolsConfig translation{};
+  // When the model has no goal symbols although exploration reached the task goal, translate the
+  // goal states themselves into symbols (§7, as the paper describes Σ_g), trying up to this many
+  // distinct goal-flagged end states in row order; the first whose translation has a task plan is
+  // the goal. The model's goal classifier (the reference's procedure) needs several goal states: an
+  // SVM cannot be tuned and calibrated on one, and action babbling that reached the goal once in
+  // cycle 5 of 15 (domain 1) then had no goal symbols for ten cycles. 0 = off, the reference's
+  // behaviour. The translation draws from the check's stream, so exploration is the same either way.
+  int goal_translation_states = 5;
   // Experience::initial_state for the goal selector; empty = the mean recorded reset state.
   std::optional<State> selector_origin{};
 };
@@ -70,6 +80,7 @@ struct CycleReport {
   std::vector<std::string> exploration_plan_names;
   // the task: ω^g and its scores
   bool goal_symbols = false;
+  bool goal_translated = false;  // the goal came from translating goal states, not the model's goal classifier
   std::vector<OptionId> task_plan;
   std::vector<std::string> task_plan_names;
   bool task_plan_found = false;
@@ -135,6 +146,8 @@ public:
         initiation_(env_.state_dim()),
         transitions_(env_.state_dim(), config_.collect.mask_tolerance) {
     if (config_.target_attempts < 0) fail("DiscoverPlanAct: target_attempts {} must be >= 0", config_.target_attempts);
+    if (config_.goal_translation_states < 0)
+      fail("DiscoverPlanAct: goal_translation_states {} must be >= 0", config_.goal_translation_states);
     if (config_.check_runs < 0 || config_.replan_runs < 0 || config_.max_replans < 0)
       fail("DiscoverPlanAct: check_runs ({}), replan_runs ({}) and max_replans ({}) must be >= 0", config_.check_runs,
            config_.replan_runs, config_.max_replans);
@@ -198,15 +211,18 @@ public:
         plan_target(m, rng, r);
         r.seconds.target = w.seconds();
       }
-      // 5. ω^g to the task goal, and the score.
+      // 5. ω^g to the task goal, and the score. Both only measure, so they share one draw of the
+      // loop's stream (the goal translation a stream of its own, derived from it).
+      const std::uint64_t check_seed = rng();
       {
         detail::Stopwatch w;
-        plan_task(m, r);
+        Rng goal_rng(splitmix64(check_seed));
+        plan_task(m, r, goal_rng);
         r.seconds.task = w.seconds();
       }
       {
         detail::Stopwatch w;
-        Rng check_rng(rng());
+        Rng check_rng(check_seed);
         check(m, r, check_rng);
         r.seconds.check = w.seconds();
       }
@@ -297,16 +313,20 @@ private:
     }
   }
 
-  void plan_task(const Model& m, CycleReport& r) {
+  void plan_task(const Model& m, CycleReport& r, Rng& rng) {
     task_problem_.reset();
     task_plan_.clear();
     task_.reset();
     task_plan_bits_.reset();
-    if (!m.goal_symbols()) return;  // the goal was never reached during exploration
-    r.goal_symbols = true;
-    task_problem_ = m.problem(m.start_symbols(), *m.goal_symbols(), "task_goal");
-    task_ = planning::compile(*domain_, *task_problem_);
-    auto plan = planner_.solve(*task_, config_.task_budget);
+    std::optional<planning::Plan> plan;
+    if (m.goal_symbols()) {
+      r.goal_symbols = true;
+      task_problem_ = m.problem(m.start_symbols(), *m.goal_symbols(), "task_goal");
+      task_ = planning::compile(*domain_, *task_problem_);
+      plan = planner_.solve(*task_, config_.task_budget);
+    } else {
+      plan = plan_to_goal_states(m, r, rng);
+    }
     if (!plan) return;
     r.task_plan_found = true;
     task_plan_ = options_of(m, *plan);
@@ -314,6 +334,33 @@ private:
     r.task_plan_names = names_of(task_plan_);
     r.task_plan_probability = planning::success_probability(*task_, *plan);
     task_plan_bits_ = std::move(plan);
+  }
+
+  // The goal-state translation (DiscoverPlanActConfig::goal_translation_states): sets task_problem_
+  // and task_ to the first translated goal state with a plan, or to the last translation when none
+  // has one (the cycle then reports goal symbols without a plan). Nullopt: no plan.
+  std::optional<planning::Plan> plan_to_goal_states(const Model& m, CycleReport& r, Rng& rng) {
+    if (config_.goal_translation_states <= 0) return std::nullopt;
+    std::vector<Index> rows;
+    for (Index i = 0; i < transitions_.size() && static_cast<int>(rows.size()) < config_.goal_translation_states; ++i) {
+      if (!transitions_.goal(i)) continue;
+      const bool seen = std::any_of(rows.begin(), rows.end(),
+                                    [&](Index j) { return transitions_.next_state(j) == transitions_.next_state(i); });
+      if (!seen) rows.push_back(i);
+    }
+    if (rows.empty()) return std::nullopt;  // the goal was never reached during exploration
+    const Points visited = detail::visited_states(transitions_);
+    for (Index row : rows) {
+      auto t = translator_.translate(transitions_.next_state(row), m, visited, rng);
+      if (!t) continue;
+      r.goal_symbols = true;
+      r.goal_translated = true;
+      task_problem_ = m.problem(m.start_symbols(), t->symbols, "task_goal");
+      task_ = planning::compile(*domain_, *task_problem_);
+      auto plan = planner_.solve(*task_, config_.task_budget);
+      if (plan && !plan->empty()) return plan;
+    }
+    return std::nullopt;
   }
 
   // Any-of-N and fraction of N open-loop runs from a plain reset; then the closed-loop executor.
