@@ -113,7 +113,8 @@ TEST_CASE("grounding: pruning, full product and beam find the same accepted conj
   CHECK(none.empty());
 }
 
-TEST_CASE("grounding: a symbol that holds in no context state is not a candidate", "[abstraction][grounding]") {
+TEST_CASE("grounding: a symbol that holds in no context state is not a candidate, unless none of its factor does",
+          "[abstraction][grounding]") {
   const SymbolConfig config;
   Vocabulary<Kde> v;
   FactorSet f(2, std::vector<Mask>{{0}, {1}});

@@ -81,6 +81,7 @@ TEST_CASE("The loop learns the switch corridor: options and data only grow, late
   INFO("model error: " << last.model_error);
   REQUIRE(last.model_built);
   CHECK(last.goal_symbols);
+  CHECK_FALSE(last.goal_translated);  // the model's own goal symbols come first
   REQUIRE(last.task_plan_found);
   CHECK(last.success());
   CHECK(last.success_rate() == 1.0);  // the world is deterministic
@@ -96,6 +97,46 @@ TEST_CASE("The loop learns the switch corridor: options and data only grow, late
   bool explored = false;
   for (const auto& r : reports) explored = explored || !r.exploration_plan.empty();
   CHECK(explored);
+}
+
+TEST_CASE("Without goal symbols from the model, the goal states reached are translated; exploration is unchanged",
+          "[dpa]") {
+  // The model's goal classifier switched off: the goal can only come from translating goal states.
+  dpa::AbstractionConfig no_goal;
+  no_goal.goal.enabled = false;
+  auto run = [&](int goal_states) {
+    auto config = small_config();
+    config.goal_translation_states = goal_states;
+    Loop<dpa::agent::DistanceGoalBabbling> loop(SwitchCorridor{}, KnnAbstraction(no_goal), dpa::planning::DeterminizedAStar{},
+                                                dpa::agent::DistanceGoalBabbling{}, config, knn1());
+    dpa::Rng rng(17);
+    return loop.run(6, rng);
+  };
+  const auto with = run(5), without = run(0);
+  REQUIRE(with.size() == without.size());
+  bool translated_success = false;
+  for (std::size_t c = 0; c < with.size(); ++c) {
+    INFO("cycle " << c + 1);
+    // the translation draws from the check's stream: the agent explores exactly as without it
+    CHECK(with[c].transitions == without[c].transitions);
+    CHECK(with[c].symbols == without[c].symbols);
+    CHECK(with[c].exploration_plan == without[c].exploration_plan);
+    CHECK_FALSE(without[c].goal_symbols);
+    CHECK_FALSE(without[c].success());
+    CHECK(with[c].goal_translated == with[c].goal_symbols);
+    translated_success = translated_success || (with[c].goal_translated && with[c].success());
+  }
+  CHECK(translated_success);
+  const auto& last = with.back();
+  REQUIRE(last.task_plan_found);
+  CHECK(last.success_rate() == 1.0);
+  CHECK_THAT(dpa::agent::format_plan(last.task_plan_names), Catch::Contains("(press,{})"));
+
+  auto bad = small_config();
+  bad.goal_translation_states = -1;
+  CHECK_THROWS_WITH((Loop<dpa::agent::GoalBabbling>(SwitchCorridor{}, KnnAbstraction{}, dpa::planning::DeterminizedAStar{},
+                                                    dpa::agent::GoalBabbling{}, bad)),
+                    Catch::Contains("goal_translation_states -1"));
 }
 
 TEST_CASE("Action babbling never plans an exploration plan; the loop is reproducible", "[dpa]") {

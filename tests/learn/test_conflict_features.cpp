@@ -82,6 +82,12 @@ TEST_CASE("resolve_label_conflicts rejects bad settings and mismatched labels", 
   Points with_nan = X;
   with_nan(2, 7) = std::nan("");
   CHECK_THROWS_WITH(resolve_label_conflicts(with_nan, y, {0}, ConflictConfig{}, rng), Catch::Contains("NaN"));
+  // PreconditionSvm refuses the bad setting when it is made, not at its first fit; unused, it is ignored.
+  dpa::learn::PreconditionSvmConfig svm;
+  svm.conflicts.purity = 0.4;
+  CHECK_NOTHROW(dpa::learn::PreconditionSvm(svm));
+  svm.resolve_conflicts = true;
+  CHECK_THROWS_WITH(dpa::learn::PreconditionSvm(svm), Catch::Contains("purity = 0.4"));
 }
 
 TEST_CASE("PreconditionSvm with resolve_conflicts learns the lever's region", "[conflicts][feature_selection]") {

@@ -62,7 +62,7 @@ struct Conjunction {
 
 struct SearchStats {
   Index candidates = 0;  // candidate symbols before pruning
-  Index pruned = 0;       // by score (includes the unsupported)
+  Index pruned = 0;       // dropped before the product: by score, or for lack of support
   Index unsupported = 0;  // held in no context state (require_support)
   Index scored = 0;  // conjunctions (full or partial) scored
   bool beam = false;  // the product exceeded the cap

@@ -108,12 +108,17 @@ inline std::pair<Index, Index> resolved_points(const Points& X, const Labels& y,
 
 }  // namespace detail
 
-// `features` plus the variables that resolve label conflicts (ascending). X: dim x n, y in {0, 1}.
-inline std::vector<int> resolve_label_conflicts(const Points& X, const Labels& y, std::vector<int> features,
-                                                const ConflictConfig& config, Rng& rng, ConflictReport* report = nullptr) {
+// Throws dpa::Error naming the first bad setting (PreconditionSvm checks it when constructed).
+inline void check_conflict_config(const ConflictConfig& config) {
   if (!(config.cell > 0) || !std::isfinite(config.cell)) fail("ConflictConfig: cell = {} must be finite and > 0", config.cell);
   if (!(config.purity > 0.5 && config.purity <= 1)) fail("ConflictConfig: purity = {} must be in (0.5, 1]", config.purity);
   if (config.permutations < 1) fail("ConflictConfig: permutations = {} must be >= 1", config.permutations);
+}
+
+// `features` plus the variables that resolve label conflicts (ascending). X: dim x n, y in {0, 1}.
+inline std::vector<int> resolve_label_conflicts(const Points& X, const Labels& y, std::vector<int> features,
+                                                const ConflictConfig& config, Rng& rng, ConflictReport* report = nullptr) {
+  check_conflict_config(config);
   if (y.size() != X.cols()) fail("resolve_label_conflicts: {} labels for {} points", y.size(), X.cols());
   if (!X.allFinite()) fail("resolve_label_conflicts: X holds a NaN or infinite value");
   for (int f : features)

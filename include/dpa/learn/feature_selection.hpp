@@ -1,6 +1,7 @@
 // Precondition classifiers: the reference's backward-then-forward selection of state variables
 // (skills-to-symbols spec section 4.3), scored by cross-validated balanced accuracy instead of accuracy
-// (section 13.4), then (C, gamma) re-tuned on the chosen variables and a Platt-calibrated RbfSvm fitted.
+// (section 13.4), optionally widened by the variables that resolve label conflicts (conflict_features.hpp,
+// off by default), then (C, gamma) re-tuned on the chosen variables and a Platt-calibrated RbfSvm fitted.
 // PreconditionSvm is a ProbabilisticClassifier over the full state; it looks only at its features.
 #pragma once
 
@@ -272,6 +273,7 @@ public:
     if (config_.platt_folds < 2) fail("PreconditionSvm: platt_folds = {} must be >= 2", config_.platt_folds);
     if (config_.coarse_samples < 0) fail("PreconditionSvm: coarse_samples = {} must be >= 0", config_.coarse_samples);
     if (config_.tune_samples < 0) fail("PreconditionSvm: tune_samples = {} must be >= 0", config_.tune_samples);
+    if (config_.resolve_conflicts) check_conflict_config(config_.conflicts);
   }
 
   const PreconditionSvmConfig& config() const { return config_; }
