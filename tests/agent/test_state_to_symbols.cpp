@@ -126,3 +126,36 @@ TEST_CASE("A factor with no symbol that fits the target is left out of the goal,
   Translator strict({.drop_unmatched_factors = false}, knn1());
   CHECK_FALSE(strict.translate(target, model, visited, rng));
 }
+
+TEST_CASE("A goal is narrowed by the goal state's symbols until no state known not to be a goal satisfies it",
+          "[state_to_symbols]") {
+  const auto& w = world();
+  const auto& m = w.model;
+  const State goal{{0.9, 1.0}};
+  const int x = m.factors().factor_of(0), door = m.factors().factor_of(1);
+  const auto described = m.symbols_of(goal);
+  REQUIRE(described.size() == 2);
+  auto on = [&](int factor) {
+    for (int id : described)
+      if (m.symbol(id).factor() == factor) return id;
+    FAIL("no symbol of factor " << factor << " describes the goal");
+    return -1;
+  };
+  const int open = on(door), at_end = on(x);
+  // "door open" alone also holds at x = 0.1 and 0.5 behind the open door: the x of the goal joins.
+  dpa::Points others(2, 4);
+  others << 0.1, 0.5, 0.1, 0.5, 0.0, 0.0, 1.0, 1.0;
+  const auto narrowed = dpa::agent::exclude_non_goals({open}, goal, m, others);
+  REQUIRE(narrowed.size() == 2);
+  CHECK(narrowed[static_cast<std::size_t>(x < door ? 0 : 1)] == at_end);  // factor order
+  for (int s : narrowed) CHECK(m.holds(s, goal));
+  // Nothing to rule out (the other states already violate the goal): unchanged.
+  dpa::Points closed(2, 2);
+  closed << 0.1, 0.5, 0.0, 0.0;
+  CHECK(dpa::agent::exclude_non_goals({open}, goal, m, closed) == std::vector<int>{open});
+  // A non-goal state that looks exactly like the goal cannot be ruled out: nothing is added for it.
+  dpa::Points same(2, 1);
+  same << 0.9, 1.0;
+  CHECK(dpa::agent::exclude_non_goals({open}, goal, m, same) == std::vector<int>{open});
+  CHECK_THROWS_WITH(dpa::agent::exclude_non_goals({open}, State{{0.9}}, m, others), Catch::Contains("dimension 1"));
+}

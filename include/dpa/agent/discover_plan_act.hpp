@@ -52,7 +52,7 @@ struct DiscoverPlanActConfig {
   // When the model has no goal symbols although exploration reached the task goal, translate the
   // goal states themselves into symbols (§7, as the paper describes Σ_g), trying up to this many
   // distinct goal-flagged end states in row order; the first whose translation has a task plan is
-  // the goal. The model's goal classifier (the reference's procedure) needs several goal states: an
+  // the goal. Each translation is narrowed with the states that were not goals (exclude_non_goals). The model's goal classifier (the reference's procedure) needs several goal states: an
   // SVM cannot be tuned and calibrated on one, and action babbling that reached the goal once in
   // cycle 5 of 15 (domain 1) then had no goal symbols for ten cycles. 0 = off, the reference's
   // behaviour. The translation draws from the check's stream, so exploration is the same either way.
@@ -350,12 +350,21 @@ private:
     }
     if (rows.empty()) return std::nullopt;  // the goal was never reached during exploration
     const Points visited = detail::visited_states(transitions_);
+    // States that were not goals (end states without the flag, evenly spaced when there are many).
+    std::vector<Index> not_goal;
+    for (Index i = 0; i < transitions_.size(); ++i)
+      if (!transitions_.goal(i)) not_goal.push_back(i);
+    const Index keep = std::min<Index>(static_cast<Index>(not_goal.size()), 5000);
+    Points others(transitions_.state_dim(), keep);
+    for (Index k = 0; k < keep; ++k)
+      others.col(k) = transitions_.next_state(not_goal[static_cast<std::size_t>(k * static_cast<Index>(not_goal.size()) / keep)]);
     for (Index row : rows) {
       auto t = translator_.translate(transitions_.next_state(row), m, visited, rng);
       if (!t) continue;
       r.goal_symbols = true;
       r.goal_translated = true;
-      task_problem_ = m.problem(m.start_symbols(), t->symbols, "task_goal");
+      const auto symbols = exclude_non_goals(t->symbols, transitions_.next_state(row), m, others);
+      task_problem_ = m.problem(m.start_symbols(), symbols, "task_goal");
       task_ = planning::compile(*domain_, *task_problem_);
       auto plan = planner_.solve(*task_, config_.task_budget);
       if (plan && !plan->empty()) return plan;

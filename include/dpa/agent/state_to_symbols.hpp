@@ -93,6 +93,47 @@ inline Points visited_states(const TransitionData& t) {
 
 }  // namespace detail
 
+// Narrows a goal translated from one goal state with states known not to be goals: while some of
+// `others` satisfy every symbol of `symbols`, adds the symbol that describes `goal` on a factor the
+// conjunction leaves free (SymbolicModel::symbols_of) and rules out the most of them; stops when
+// none rules out any. A state seen once is translated through a ball of visited states around it
+// that grows until it holds enough of them, and for a goal reached once that ball can take in the
+// whole way there: in a domain-1 trial it held every state with the gold in the bag, the goal
+// became "gold in the bag", and the plans ended where the gold was picked up. The goal flags the
+// environment recorded say which of those states were not goals. Returns the symbols in factor order.
+template <typename Model, typename Derived>
+std::vector<int> exclude_non_goals(std::vector<int> symbols, const Eigen::MatrixBase<Derived>& goal, const Model& model,
+                                   const Points& others) {
+  if (others.rows() != goal.size())
+    fail("exclude_non_goals: the goal has dimension {}, the other states {}", goal.size(), others.rows());
+  auto factor_of = [&](int id) { return model.symbol(id).factor(); };
+  std::vector<char> satisfied(static_cast<std::size_t>(others.cols()), 1);
+  for (int id : symbols) {
+    const auto h = model.symbol(id).holds_in(others);
+    for (std::size_t c = 0; c < h.size(); ++c) satisfied[c] = satisfied[c] && h[c];
+  }
+  std::vector<std::pair<int, std::vector<char>>> free;  // candidates: (symbol, where it holds)
+  for (int id : model.symbols_of(goal)) {
+    const bool taken = std::any_of(symbols.begin(), symbols.end(), [&](int s) { return factor_of(s) == factor_of(id); });
+    if (!taken) free.emplace_back(id, model.symbol(id).holds_in(others));
+  }
+  while (!free.empty()) {
+    std::size_t best = 0;
+    Index best_excluded = 0;
+    for (std::size_t k = 0; k < free.size(); ++k) {
+      Index excluded = 0;
+      for (std::size_t c = 0; c < satisfied.size(); ++c) excluded += satisfied[c] && !free[k].second[c];
+      if (excluded > best_excluded) best = k, best_excluded = excluded;  // ties: the first factor
+    }
+    if (best_excluded == 0) break;
+    symbols.push_back(free[best].first);
+    for (std::size_t c = 0; c < satisfied.size(); ++c) satisfied[c] = satisfied[c] && free[best].second[c];
+    free.erase(free.begin() + static_cast<std::ptrdiff_t>(best));
+  }
+  std::stable_sort(symbols.begin(), symbols.end(), [&](int a, int b) { return factor_of(a) < factor_of(b); });
+  return symbols;
+}
+
 template <typename Classifier>
   requires ProbabilisticClassifier<Classifier>
 class StateToSymbolsType {
