@@ -52,10 +52,12 @@ struct DiscoverPlanActConfig {
   // When the model has no goal symbols although exploration reached the task goal, translate the
   // goal states themselves into symbols (§7, as the paper describes Σ_g), trying up to this many
   // distinct goal-flagged end states in row order; the first whose translation has a task plan is
-  // the goal. Each translation is narrowed with the states that were not goals (exclude_non_goals). The model's goal classifier (the reference's procedure) needs several goal states: an
-  // SVM cannot be tuned and calibrated on one, and action babbling that reached the goal once in
-  // cycle 5 of 15 (domain 1) then had no goal symbols for ten cycles. 0 = off, the reference's
-  // behaviour. The translation draws from the check's stream, so exploration is the same either way.
+  // the goal. Each translation is narrowed with the end states that were not goals
+  // (exclude_non_goals). The model's goal classifier (the reference's procedure) needs several goal
+  // states: an SVM cannot be tuned and calibrated on one. An action-babbling trial on domain 1 that
+  // reached the goal once, in cycle 5, had no goal symbols in any of its 15 cycles; with this it
+  // succeeds from cycle 5 on. 0 = off, the reference's behaviour. The translation draws from the
+  // check's stream, so the agent explores exactly as it would without it.
   int goal_translation_states = 5;
   // Experience::initial_state for the goal selector; empty = the mean recorded reset state.
   std::optional<State> selector_origin{};
