@@ -42,6 +42,15 @@ using TgAbstraction = dpa::Abstraction;
 
 namespace {
 
+// The build as recorded in grid.txt and printed by `run`: the revision, marked "+native" for a
+// -march=native build (DPA_NATIVE_ARCH), whose results may differ from a portable build's in the
+// last digits, so that an experiment is never resumed by the other kind.
+#ifdef DPA_NATIVE_ARCH_BUILD
+constexpr const char* build_id = DPA_BUILD_REVISION "+native";
+#else
+constexpr const char* build_id = DPA_BUILD_REVISION;
+#endif
+
 // ---------------------------------------------------------------------------------------------
 // The protocol: the paper's Table 2, with the knobs a user may want to change.
 // ---------------------------------------------------------------------------------------------
@@ -250,7 +259,7 @@ int run_command(const RunArgs& args) {
   with_loop(strategy, Game(map), args.protocol, steps, [&](auto& loop) {
     fmt::print("Discover-Plan-Act on {} with {} ({} cycles, dpa_eps {}, dpa_steps {}, seed {}; build {})\n",
                domain ? fmt::format("domain {}", domain) : args.map_file, strategy, args.cycles, args.protocol.dpa_eps,
-               steps, args.seed, DPA_BUILD_REVISION);
+               steps, args.seed, build_id);
     loop.run(args.cycles, rng, [&](const CycleReport& r) {
       const fs::path dir = args.out / fmt::format("cycle-{:02}", r.cycle + 1);
       fs::create_directories(dir);
@@ -325,7 +334,7 @@ dpa::agent::Grid make_grid(const ExperimentArgs& a) {
   g.seed = a.seed;
   g.columns = metric_columns();
   g.settings = a.protocol.describe();
-  g.build = DPA_BUILD_REVISION;
+  g.build = build_id;
   g.validate();
   return g;
 }
