@@ -21,6 +21,7 @@
 #include <fmt/format.h>
 
 #include <dpa/abstraction/abstraction.hpp>
+#include <dpa/abstraction/describe.hpp>
 #include <dpa/core/csv.hpp>
 #include <dpa/ppddl/writer.hpp>
 
@@ -28,65 +29,10 @@ namespace {
 
 using Model = dpa::Abstraction::Model;
 
-std::string vars_text(const dpa::Mask& m) {
-  std::string out = "[";
-  for (std::size_t i = 0; i < m.size(); ++i) out += fmt::format("{}{}", i ? "," : "", m[i]);
-  return out + "]";
-}
-
 void write_file(const std::filesystem::path& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);
   out << text;
   if (!out) throw dpa::Error(fmt::format("abstract: cannot write {}", path.string()));
-}
-
-std::string model_text(const Model& m) {
-  std::string out;
-  out += fmt::format("factors {}\n", m.factors().size());
-  for (std::size_t f = 0; f < m.factors().size(); ++f)
-    out += fmt::format("  factor {} variables {} symbols {}\n", f, vars_text(m.factors()[f]),
-                       m.vocabulary().on_factor(static_cast<int>(f)).size());
-  out += fmt::format("symbols {}\n", m.symbol_count());
-  for (std::size_t s = 0; s < m.symbol_count(); ++s) {
-    const auto& y = m.symbol(static_cast<int>(s));
-    const auto& X = y.samples();
-    const dpa::State spread = ((X.colwise() - y.mean()).array().square().rowwise().mean()).sqrt();
-    out += fmt::format("  symbol_{} factor {} variables {} mean", s, y.factor(), vars_text(y.variables()));
-    for (dpa::Index v = 0; v < y.mean().size(); ++v) out += fmt::format(" {:.4f}", y.mean()(v));
-    out += " sd";
-    for (dpa::Index v = 0; v < spread.size(); ++v) out += fmt::format(" {:.4f}", spread(v));
-    out += y.is_start() ? " start\n" : "\n";
-  }
-  out += fmt::format("partitions {}\n", m.partitions().size());
-  for (std::size_t p = 0; p < m.partitions().size(); ++p) {
-    const auto& part = m.partitions()[p];
-    const auto& pre = m.precondition(p);
-    out += fmt::format("  partition {} option {} ({}) index {} rows {} precondition {} (+{} / -{})\n", p, part.option,
-                       m.option_name(part.option), part.index, part.size(),
-                       pre.is_always() ? std::string("always") : vars_text(pre.mask()), pre.positives(), pre.negatives());
-    for (std::size_t j = 0; j < part.outcomes.size(); ++j) {
-      const auto& e = m.effects(p)[j];
-      std::string adds;
-      for (int s : m.add_list(p, j)) adds += fmt::format(" symbol_{}", s);
-      out += fmt::format("    outcome {} mask {} probability {:.4f} reward {:.2f} rows {} adds{}\n", j, vars_text(e.mask),
-                         e.probability, e.reward, e.rows, adds);
-    }
-  }
-  out += fmt::format("actions {}\n", m.actions().size());
-  for (std::size_t k = 0; k < m.actions().size(); ++k) {
-    const auto& a = m.action(k);
-    out += fmt::format("  {} partition {} score {:.4f} outcomes", m.action_name(k), a.partition, a.score);
-    for (const auto& o : a.outcomes) out += o.failure() ? fmt::format(" fail:{:.4f}", o.probability) : fmt::format(" {}:{:.4f}", o.outcome, o.probability);
-    out += "\n";
-  }
-  if (m.goal_symbols()) {
-    out += "goal";
-    for (int s : m.goal()->symbols) out += fmt::format(" symbol_{}", s);
-    out += fmt::format(" score {:.4f}\n", m.goal()->score);
-  } else {
-    out += "goal none\n";
-  }
-  return out;
 }
 
 // One symbol's samples in the plane of state variables (a, b): a variable of the symbol's factor
@@ -100,7 +46,7 @@ std::string symbol_svg_body(const Model& m, int id, int a, int b, double x0, dou
   const bool has_a = ia < static_cast<int>(vars.size()), has_b = ib < static_cast<int>(vars.size());
   std::string out = fmt::format("<rect x='{}' y='{}' width='{}' height='{}' fill='white' stroke='#888'/>\n", x0, y0, size, size);
   out += fmt::format("<text x='{}' y='{}' font-size='{}' font-family='sans-serif'>symbol_{} {}</text>\n", x0 + 4, y0 + 14,
-                     size / 16, id, vars_text(vars));
+                     size / 16, id, dpa::abstraction::mask_text(vars));
   if (!has_a && !has_b) return out;
   const auto& X = y.samples();
   for (dpa::Index i = 0; i < X.cols(); ++i) {
@@ -186,7 +132,7 @@ int main(int argc, char** argv) {
       dpa::ppddl::write_problem(model.problem(), out / "problem.ppddl");
     else
       fmt::print("no goal symbols found: problem.ppddl not written\n");
-    write_file(out / "model.txt", model_text(model));
+    write_file(out / "model.txt", dpa::abstraction::describe_model(model));
     if (!svg_dir.empty()) write_svgs(model, data.transitions, svg_dir, svg_vars.at(0), svg_vars.at(1));
 
     const auto& ps = r.partition;

@@ -22,6 +22,7 @@
 #include <dpa/agent/goal_selector.hpp>
 #include <dpa/core/csv.hpp>
 #include <dpa/envs/treasure_game/domains.hpp>
+#include <dpa/abstraction/describe.hpp>
 #include <dpa/envs/treasure_game/game.hpp>
 #include <dpa/envs/treasure_game/render.hpp>
 #include <dpa/io/chart.hpp>
@@ -266,6 +267,7 @@ int run_command(const RunArgs& args) {
       if (loop.domain()) dpa::ppddl::write_domain(*loop.domain(), dir / "domain.ppddl");
       if (loop.task_problem()) dpa::ppddl::write_problem(*loop.task_problem(), dir / "problem.ppddl");
       if (loop.target_problem()) dpa::ppddl::write_problem(*loop.target_problem(), dir / "im_goal.ppddl");
+      if (loop.model()) write_text(dir / "model.txt", dpa::abstraction::describe_model(*loop.model()));
       std::string plans = "PLAN TASK GOAL:\n\n";
       plans += r.task_plan_found ? dpa::agent::format_plan(r.task_plan_names) : (r.goal_symbols ? "no plan" : "no goal symbols yet");
       plans += "\n\nPLAN IM GOAL:\n\n";
@@ -303,7 +305,7 @@ int run_command(const RunArgs& args) {
                  loop.model() && loop.model()->goal_symbols() ? "not reachable in the model" : "never reached during exploration");
       result = 0;
     }
-    fmt::print("\nPictures: {0}/map.svg, {0}/symbols/, {0}/task_plan.svg; PPDDL and plans per cycle in {0}/cycle-NN/\n",
+    fmt::print("\nPictures: {0}/map.svg, {0}/symbols/, {0}/task_plan.svg; PPDDL, plans and model.txt per cycle in {0}/cycle-NN/\n",
                args.out.string());
   });
   return result;

@@ -19,6 +19,7 @@
 
 // abstraction: skills to symbols
 #include "dpa/abstraction/abstraction.hpp"
+#include "dpa/abstraction/describe.hpp"
 
 // ppddl and planning
 #include "dpa/planning/search.hpp"

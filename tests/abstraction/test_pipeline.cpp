@@ -7,6 +7,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <dpa/abstraction/describe.hpp>
 #include <dpa/learn/dbscan.hpp>
 #include <dpa/learn/kde.hpp>
 #include <dpa/ppddl/writer.hpp>
@@ -120,6 +121,31 @@ TEST_CASE("pipeline: the corridor gives its exact domain", "[abstraction][pipeli
   CHECK_THAT(text, Catch::Contains("(:action toggle-partition-1-4"));
   const auto problem = dpa::ppddl::to_text(m.problem());
   CHECK_THAT(problem, Catch::Contains(fmt::format("(and (notfailed) (symbol_{}) (symbol_{}))", x2, open)));
+}
+
+TEST_CASE("pipeline: describe_model lists every factor, symbol, partition, action and the goal", "[abstraction][pipeline]") {
+  const auto& m = corridor_model().model;
+  const std::string text = dpa::abstraction::describe_model(m);
+  auto lines_starting = [&](const std::string& prefix) {
+    std::size_t count = 0, at = 0;
+    while ((at = text.find("\n" + prefix, at)) != std::string::npos) ++count, ++at;
+    return count + (text.rfind(prefix, 0) == 0 ? 1 : 0);
+  };
+  CHECK(text.rfind(fmt::format("factors {}\n", m.factors().size()), 0) == 0);
+  CHECK(lines_starting("  factor ") == m.factors().size());
+  CHECK(lines_starting("  symbol_") == m.symbol_count());
+  CHECK(lines_starting("  partition ") == m.partitions().size());
+  CHECK(lines_starting("  right-partition-") + lines_starting("  toggle-partition-") == m.actions().size());
+  // Factor 0 is the x variable alone; the start symbols are marked as such.
+  CHECK(text.find("  factor 0 variables [0] symbols ") != std::string::npos);
+  std::size_t starts = 0;
+  for (std::size_t at = 0; (at = text.find(" start\n", at)) != std::string::npos; ++at) ++starts;
+  CHECK(starts == m.start_symbols().size());
+  const auto goal_symbols = m.goal_symbols();  // returned by value: keep it alive for the loop
+  REQUIRE(goal_symbols);
+  std::string goal = "goal";
+  for (int s : *goal_symbols) goal += fmt::format(" symbol_{}", s);
+  CHECK(text.find("\n" + goal + " score ") != std::string::npos);
 }
 
 TEST_CASE("pipeline: the same seed gives the same text with 1 and 2 threads", "[abstraction][pipeline]") {
