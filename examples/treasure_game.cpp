@@ -68,6 +68,7 @@ struct Protocol {
   bool resolve_conflicts = false;  // PreconditionSvmConfig::resolve_conflicts
   bool require_support = false;    // GroundingConfig::require_support, in the model and the goal translation
   int goal_states = 5;  // DiscoverPlanActConfig::goal_translation_states (0 = the reference: classifier only)
+  bool narrow_goal = false;  // DiscoverPlanActConfig::narrow_model_goal
   int abstraction_threads = 0;  // 0 = OpenMP's default
 
   int steps_for(int domain) const { return dpa_steps > 0 ? dpa_steps : tg::paper_dpa_steps[domain - 1]; }
@@ -76,11 +77,12 @@ struct Protocol {
     // The opt-in rules are named only when on. Grids measured before the goal-state translation
     // existed have no goal_states entry, so they are not resumed with it (their cycles had none).
     return fmt::format("dpa_eps={} dpa_steps={} d_eps={} d_steps={} check_runs={} replan_runs={} target_attempts={} "
-                       "sigma={} planner=astar-hmax-most-likely{}{}{}",
+                       "sigma={} planner=astar-hmax-most-likely{}{}{}{}",
                        dpa_eps, dpa_steps > 0 ? std::to_string(dpa_steps) : "paper", d_eps, d_steps, check_runs,
                        replan_runs, target_attempts, sigma, resolve_conflicts ? " resolve_conflicts" : "",
                        require_support ? " require_support" : "",
-                       goal_states > 0 ? fmt::format(" goal_states={}", goal_states) : "");
+                       goal_states > 0 ? fmt::format(" goal_states={}", goal_states) : "",
+                       narrow_goal ? " narrow_goal" : "");
   }
 };
 
@@ -95,6 +97,7 @@ dpa::agent::DiscoverPlanActConfig loop_config(const Protocol& p, int domain_step
   c.target_attempts = p.target_attempts;
   c.translation.search.require_support = p.require_support;
   c.goal_translation_states = p.goal_states;
+  c.narrow_model_goal = p.narrow_goal;
   return c;
 }
 
@@ -495,6 +498,8 @@ int main(int argc, char** argv) {
                   "add precondition variables that resolve label conflicts (off by default)");
     cmd->add_flag("--require-support", p.require_support,
                   "a precondition symbol must hold in one of its partition's start states (off by default)");
+    cmd->add_flag("--narrow-goal", p.narrow_goal,
+                  "narrow the model's goal symbols with the end states that were not goals (off by default)");
     cmd->add_option("--goal-states", p.goal_states,
                     "without goal symbols from the model, translate up to this many goal states (0 = off)");
   };

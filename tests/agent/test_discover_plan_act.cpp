@@ -139,6 +139,65 @@ TEST_CASE("Without goal symbols from the model, the goal states reached are tran
                     Catch::Contains("goal_translation_states -1"));
 }
 
+TEST_CASE("narrow_model_goal keeps the model's goal symbols, adds only what rules out non-goal states, and leaves "
+          "exploration unchanged", "[dpa]") {
+  struct Cycle {
+    dpa::Index transitions = 0;
+    std::size_t symbols = 0;
+    std::vector<std::string> model_goal, task_goal;
+    std::size_t admitted_by_model = 0, admitted_by_task = 0;  // non-goal end states satisfying each
+  };
+  auto run = [](bool narrow) {
+    auto config = small_config();
+    config.narrow_model_goal = narrow;
+    Loop<dpa::agent::DistanceGoalBabbling> loop(SwitchCorridor{}, KnnAbstraction{}, dpa::planning::DeterminizedAStar{},
+                                                dpa::agent::DistanceGoalBabbling{}, config, knn1());
+    std::vector<Cycle> out;
+    dpa::Rng rng(17);
+    loop.run(6, rng, [&](const dpa::agent::CycleReport& r) {
+      Cycle c{r.transitions, r.symbols, {}, {}, 0, 0};
+      const auto& m = loop.model();
+      if (m && m->goal_symbols() && loop.task_problem()) {
+        const auto model_goal = *m->goal_symbols();
+        std::vector<int> task_goal;
+        for (const auto& lit : loop.task_problem()->goal)
+          for (std::size_t id = 0; id < m->symbol_count(); ++id)
+            if (m->symbol_name(static_cast<int>(id)) == lit.predicate) task_goal.push_back(static_cast<int>(id));
+        for (int id : model_goal) c.model_goal.push_back(m->symbol_name(id));
+        for (int id : task_goal) c.task_goal.push_back(m->symbol_name(id));
+        const auto& T = loop.transitions();
+        auto holds = [&](const std::vector<int>& g, dpa::Index row) {
+          return std::all_of(g.begin(), g.end(), [&](int id) { return m->holds(id, T.next_state(row)); });
+        };
+        for (dpa::Index row = 0; row < T.size(); ++row) {
+          if (T.goal(row)) continue;
+          c.admitted_by_model += holds(model_goal, row);
+          c.admitted_by_task += holds(task_goal, row);
+        }
+      }
+      out.push_back(c);
+      return true;
+    });
+    return out;
+  };
+  const auto on = run(true), off = run(false);
+  REQUIRE(on.size() == off.size());
+  bool had_goal = false;
+  for (std::size_t k = 0; k < on.size(); ++k) {
+    INFO("cycle " << k + 1);
+    CHECK(on[k].transitions == off[k].transitions);  // the task goal is not part of exploration
+    CHECK(on[k].symbols == off[k].symbols);
+    CHECK(off[k].task_goal == off[k].model_goal);
+    for (const auto& s : on[k].model_goal)
+      CHECK(std::find(on[k].task_goal.begin(), on[k].task_goal.end(), s) != on[k].task_goal.end());
+    CHECK(on[k].admitted_by_task <= on[k].admitted_by_model);
+    // a symbol is added only when it rules out some non-goal state
+    if (on[k].admitted_by_model == 0) CHECK(on[k].task_goal == on[k].model_goal);
+    had_goal = had_goal || !on[k].model_goal.empty();
+  }
+  CHECK(had_goal);
+}
+
 TEST_CASE("Action babbling never plans an exploration plan; the loop is reproducible", "[dpa]") {
   auto make = [] {
     return Loop<dpa::agent::ActionBabbling>(SwitchCorridor{}, KnnAbstraction{}, dpa::planning::DeterminizedAStar{},

@@ -59,6 +59,15 @@ struct DiscoverPlanActConfig {
   // succeeds from cycle 5 on. 0 = off, the reference's behaviour. The translation draws from the
   // check's stream, so the agent explores exactly as it would without it.
   int goal_translation_states = 5;
+  // Narrow the model's own goal symbols as the translated ones are (exclude_non_goals), from the
+  // first goal-flagged end state in which they hold. Goal completion adds a factor only when one
+  // symbol holds in every goal state, and goal states can differ on a factor the goal needs: in a
+  // domain-4 trial (seed 9010366402918475729, cycle 15) the 18 goal states hold the gold in either bag
+  // slot (the slot depends on whether the key was picked up first), the goal came out as "at the top
+  // with the key in the bag", which 14 non-goal end states (the gold still on the floor) satisfy, and
+  // the task plan fetched the key and climbed home without the gold. Off by default: the committed
+  // grids were measured without it.
+  bool narrow_model_goal = false;
   // Experience::initial_state for the goal selector; empty = the mean recorded reset state.
   std::optional<State> selector_origin{};
 };
@@ -323,7 +332,9 @@ private:
     std::optional<planning::Plan> plan;
     if (m.goal_symbols()) {
       r.goal_symbols = true;
-      task_problem_ = m.problem(m.start_symbols(), *m.goal_symbols(), "task_goal");
+      auto goal = *m.goal_symbols();
+      if (config_.narrow_model_goal) goal = narrow_model_goal(m, std::move(goal));
+      task_problem_ = m.problem(m.start_symbols(), goal, "task_goal");
       task_ = planning::compile(*domain_, *task_problem_);
       plan = planner_.solve(*task_, config_.task_budget);
     } else {
@@ -352,14 +363,7 @@ private:
     }
     if (rows.empty()) return std::nullopt;  // the goal was never reached during exploration
     const Points visited = detail::visited_states(transitions_);
-    // States that were not goals (end states without the flag, evenly spaced when there are many).
-    std::vector<Index> not_goal;
-    for (Index i = 0; i < transitions_.size(); ++i)
-      if (!transitions_.goal(i)) not_goal.push_back(i);
-    const Index keep = std::min<Index>(static_cast<Index>(not_goal.size()), 5000);
-    Points others(transitions_.state_dim(), keep);
-    for (Index k = 0; k < keep; ++k)
-      others.col(k) = transitions_.next_state(not_goal[static_cast<std::size_t>(k * static_cast<Index>(not_goal.size()) / keep)]);
+    const Points others = non_goal_states();
     for (Index row : rows) {
       auto t = translator_.translate(transitions_.next_state(row), m, visited, rng);
       if (!t) continue;
@@ -372,6 +376,30 @@ private:
       if (plan && !plan->empty()) return plan;
     }
     return std::nullopt;
+  }
+
+  // The end states that were not goals (without the flag; evenly spaced when there are many).
+  Points non_goal_states() const {
+    std::vector<Index> not_goal;
+    for (Index i = 0; i < transitions_.size(); ++i)
+      if (!transitions_.goal(i)) not_goal.push_back(i);
+    const Index keep = std::min<Index>(static_cast<Index>(not_goal.size()), 5000);
+    Points others(transitions_.state_dim(), keep);
+    for (Index k = 0; k < keep; ++k)
+      others.col(k) = transitions_.next_state(not_goal[static_cast<std::size_t>(k * static_cast<Index>(not_goal.size()) / keep)]);
+    return others;
+  }
+
+  // DiscoverPlanActConfig::narrow_model_goal: the goal, narrowed from the first goal-flagged end state
+  // in which every goal symbol holds (unchanged when there is none).
+  std::vector<int> narrow_model_goal(const Model& m, std::vector<int> goal) const {
+    for (Index i = 0; i < transitions_.size(); ++i) {
+      if (!transitions_.goal(i)) continue;
+      const auto state = transitions_.next_state(i);
+      if (std::all_of(goal.begin(), goal.end(), [&](int id) { return m.holds(id, state); }))
+        return exclude_non_goals(std::move(goal), state, m, non_goal_states());
+    }
+    return goal;
   }
 
   // Any-of-N and fraction of N open-loop runs from a plain reset; then the closed-loop executor.
