@@ -159,3 +159,36 @@ TEST_CASE("A goal is narrowed by the goal state's symbols until no state known n
   CHECK(dpa::agent::exclude_non_goals({open}, goal, m, same) == std::vector<int>{open});
   CHECK_THROWS_WITH(dpa::agent::exclude_non_goals({open}, State{{0.9}}, m, others), Catch::Contains("dimension 1"));
 }
+
+TEST_CASE("narrow_goal narrows from the first goal state in which the goal holds; non_goal_end_states", "[state_to_symbols]") {
+  const auto& m = world().model;
+  const int x = m.factors().factor_of(0), door = m.factors().factor_of(1);
+  const State goal_state{{0.9, 1.0}};
+  int open = -1, at_end = -1;
+  for (int id : m.symbols_of(goal_state)) (m.symbol(id).factor() == door ? open : at_end) = id;
+  REQUIRE(open >= 0);
+  REQUIRE(at_end >= 0);
+  // Row 0: a goal-flagged end state with the door closed, where "door open" does not hold (skipped);
+  // row 1: the goal state; rows 2-3: non-goal end states behind the open door, which the goal admits.
+  dpa::TransitionData t(2);
+  const State start{{0.1, 0.0}};
+  t.append(0, start, State{{0.5, 0.0}}, -1, 0, false, true);
+  t.append(0, start, goal_state, -1, 0, false, true);
+  t.append(0, start, State{{0.1, 1.0}}, -1);
+  t.append(0, start, State{{0.5, 1.0}}, -1);
+  const auto others = dpa::agent::non_goal_end_states(t);
+  REQUIRE(others.cols() == 2);
+  CHECK(others.col(0) == State{{0.1, 1.0}});
+  CHECK(others.col(1) == State{{0.5, 1.0}});
+  CHECK(dpa::agent::non_goal_end_states(t, 1).cols() == 1);
+  CHECK_THROWS_WITH(dpa::agent::non_goal_end_states(t, 0), Catch::Contains("cap 0"));
+
+  const auto narrowed = dpa::agent::narrow_goal({open}, t, m);
+  REQUIRE(narrowed.size() == 2);
+  CHECK(narrowed[static_cast<std::size_t>(x < door ? 0 : 1)] == at_end);  // the goal state's x joins
+  // No goal-flagged end state satisfies the goal: nothing to narrow from.
+  dpa::TransitionData none(2);
+  none.append(0, start, State{{0.5, 0.0}}, -1, 0, false, true);
+  none.append(0, start, State{{0.1, 1.0}}, -1);
+  CHECK(dpa::agent::narrow_goal({open}, none, m) == std::vector<int>{open});
+}

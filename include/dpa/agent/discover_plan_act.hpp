@@ -333,7 +333,7 @@ private:
     if (m.goal_symbols()) {
       r.goal_symbols = true;
       auto goal = *m.goal_symbols();
-      if (config_.narrow_model_goal) goal = narrow_model_goal(m, std::move(goal));
+      if (config_.narrow_model_goal) goal = narrow_goal(std::move(goal), transitions_, m);
       task_problem_ = m.problem(m.start_symbols(), goal, "task_goal");
       task_ = planning::compile(*domain_, *task_problem_);
       plan = planner_.solve(*task_, config_.task_budget);
@@ -363,7 +363,7 @@ private:
     }
     if (rows.empty()) return std::nullopt;  // the goal was never reached during exploration
     const Points visited = detail::visited_states(transitions_);
-    const Points others = non_goal_states();
+    const Points others = non_goal_end_states(transitions_);
     for (Index row : rows) {
       auto t = translator_.translate(transitions_.next_state(row), m, visited, rng);
       if (!t) continue;
@@ -376,30 +376,6 @@ private:
       if (plan && !plan->empty()) return plan;
     }
     return std::nullopt;
-  }
-
-  // The end states that were not goals (without the flag; evenly spaced when there are many).
-  Points non_goal_states() const {
-    std::vector<Index> not_goal;
-    for (Index i = 0; i < transitions_.size(); ++i)
-      if (!transitions_.goal(i)) not_goal.push_back(i);
-    const Index keep = std::min<Index>(static_cast<Index>(not_goal.size()), 5000);
-    Points others(transitions_.state_dim(), keep);
-    for (Index k = 0; k < keep; ++k)
-      others.col(k) = transitions_.next_state(not_goal[static_cast<std::size_t>(k * static_cast<Index>(not_goal.size()) / keep)]);
-    return others;
-  }
-
-  // DiscoverPlanActConfig::narrow_model_goal: the goal, narrowed from the first goal-flagged end state
-  // in which every goal symbol holds (unchanged when there is none).
-  std::vector<int> narrow_model_goal(const Model& m, std::vector<int> goal) const {
-    for (Index i = 0; i < transitions_.size(); ++i) {
-      if (!transitions_.goal(i)) continue;
-      const auto state = transitions_.next_state(i);
-      if (std::all_of(goal.begin(), goal.end(), [&](int id) { return m.holds(id, state); }))
-        return exclude_non_goals(std::move(goal), state, m, non_goal_states());
-    }
-    return goal;
   }
 
   // Any-of-N and fraction of N open-loop runs from a plain reset; then the closed-loop executor.

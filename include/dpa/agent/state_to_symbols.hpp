@@ -134,6 +134,33 @@ std::vector<int> exclude_non_goals(std::vector<int> symbols, const Eigen::Matrix
   return symbols;
 }
 
+// The end states of `transitions` without the goal flag: at most `cap`, evenly spaced in row order.
+inline Points non_goal_end_states(const TransitionData& transitions, Index cap = 5000) {
+  if (cap < 1) fail("non_goal_end_states: cap {} must be >= 1", cap);
+  std::vector<Index> rows;
+  for (Index i = 0; i < transitions.size(); ++i)
+    if (!transitions.goal(i)) rows.push_back(i);
+  const auto n = static_cast<Index>(rows.size());
+  const Index keep = std::min(n, cap);
+  Points out(transitions.state_dim(), keep);
+  for (Index k = 0; k < keep; ++k) out.col(k) = transitions.next_state(rows[static_cast<std::size_t>(k * n / keep)]);
+  return out;
+}
+
+// Narrows a goal that did not come from one goal state (the model's, from its goal classifier) with
+// exclude_non_goals, from the first goal-flagged end state of `transitions` in which every symbol of
+// the goal holds; unchanged when there is none (DiscoverPlanActConfig::narrow_model_goal says why).
+template <typename Model>
+std::vector<int> narrow_goal(std::vector<int> goal, const TransitionData& transitions, const Model& model) {
+  for (Index i = 0; i < transitions.size(); ++i) {
+    if (!transitions.goal(i)) continue;
+    const auto state = transitions.next_state(i);
+    if (std::all_of(goal.begin(), goal.end(), [&](int id) { return model.holds(id, state); }))
+      return exclude_non_goals(std::move(goal), state, model, non_goal_end_states(transitions));
+  }
+  return goal;
+}
+
 template <typename Classifier>
   requires ProbabilisticClassifier<Classifier>
 class StateToSymbolsType {
