@@ -191,7 +191,14 @@ TEST_CASE("Resuming into a folder that holds another grid's results is refused",
                     Catch::Contains("holds the results of another grid") && Catch::Contains("trials differ"));
   other = small_grid();
   other.settings = "dpa_steps=800";
-  CHECK_THROWS_WITH(run_grid(other, FakeTrial{}, {.out = dir.path}), Catch::Contains("settings differ"));
+  CHECK_THROWS_WITH(run_grid(other, FakeTrial{}, {.out = dir.path}),
+                    Catch::Contains("its settings differ; settings there 'test grid', here 'dpa_steps=800'"));
+  // every field that differs is named, not only the first
+  other.trials = 5;
+  other.build = "fedcba";
+  CHECK_THROWS_WITH(run_grid(other, FakeTrial{}, {.out = dir.path}),
+                    Catch::Contains("its trials, settings and build differ") &&
+                        Catch::Contains("build there abc123, here fedcba"));
   // the same grid run by other code: its model may differ, so its rows must not join these
   other = small_grid();
   other.build = "0123abcd-dirty.55aa";

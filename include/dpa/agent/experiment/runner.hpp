@@ -1,0 +1,244 @@
+// Running a grid: trials in parallel threads, every cycle's row written to the results CSV at once
+// (atomically, in grid order), resuming a folder where it stopped, and stopping cleanly on Ctrl-C.
+#pragma once
+
+#include <algorithm>
+#include <atomic>
+#include <csignal>
+#include <signal.h>  // sigaction (POSIX)
+#include <exception>
+#include <filesystem>
+#include <functional>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "dpa/core/error.hpp"
+#include "dpa/agent/experiment/grid.hpp"
+#include "dpa/agent/experiment/results.hpp"
+
+namespace dpa::agent {
+
+// ---------------------------------------------------------------------------------------------
+// Running
+// ---------------------------------------------------------------------------------------------
+
+namespace detail {
+
+// Constant-initialised, lock-free: the one thing a signal handler may touch.
+inline std::atomic<bool> sigint_raised{false};
+inline std::atomic<bool>& sigint_flag() { return sigint_raised; }
+
+extern "C" inline void on_sigint(int) { sigint_raised.store(true); }
+
+// Installs a SIGINT handler for its lifetime that only raises a flag (the runner then stops after
+// the cycles in progress). SA_RESETHAND: a second Ctrl-C gets the default action and ends the
+// process at once; the CSV on disk is still whole because it is only ever replaced by rename.
+class SigintGuard {
+public:
+  explicit SigintGuard(bool enabled) : enabled_(enabled) {
+    if (!enabled_) return;
+    sigint_flag().store(false);
+    struct sigaction action {};
+    action.sa_handler = on_sigint;
+    sigemptyset(&action.sa_mask);
+    action.sa_flags = SA_RESETHAND;
+    ::sigaction(SIGINT, &action, &previous_);
+  }
+  ~SigintGuard() {
+    if (enabled_) ::sigaction(SIGINT, &previous_, nullptr);
+  }
+  SigintGuard(const SigintGuard&) = delete;
+  SigintGuard& operator=(const SigintGuard&) = delete;
+
+private:
+  bool enabled_;
+  struct sigaction previous_ {};
+};
+
+static_assert(std::atomic<bool>::is_always_lock_free, "the SIGINT flag must be lock-free to be signal-safe");
+
+}  // namespace detail
+
+// Where a trial sends its cycles. report() returns false when the runner wants the trial to stop
+// (Ctrl-C, a stop request, another trial's failure): the trial should return promptly.
+class CycleSink {
+public:
+  CycleSink(std::function<bool(int, const CycleRecord&)> report, const std::vector<std::string>& columns)
+      : report_(std::move(report)), columns_(&columns) {}
+  CycleRecord record() const { return CycleRecord(*columns_); }
+  bool report(int cycle, const CycleRecord& record) { return report_(cycle, record); }
+
+private:
+  std::function<bool(int, const CycleRecord&)> report_;
+  const std::vector<std::string>* columns_;
+};
+
+struct RunnerConfig {
+  std::filesystem::path out;  // the experiment folder (created if missing)
+  Shard shard{};
+  int threads = 0;  // trials at once; 0 = std::thread::hardware_concurrency()
+  bool handle_sigint = true;
+  const std::atomic<bool>* stop = nullptr;  // an extra stop request (tests, embedding programs)
+  // Called after each new row, under the runner's lock (e.g. io::Progress::advance).
+  std::function<void(const Run&, int cycle)> on_cycle{};
+  // Called once before the runs start with the rows already done for this shard (resume).
+  std::function<void(long long rows_done, long long rows_total)> on_start{};
+};
+
+struct RunnerSummary {
+  long long rows_total = 0;     // runs in this shard × cycles
+  long long rows_resumed = 0;   // found on disk
+  long long rows_written = 0;   // new in this session
+  int runs_skipped = 0;         // complete on disk, not run
+  bool interrupted = false;     // stopped before finishing (Ctrl-C or stop request)
+  std::filesystem::path results;
+  bool complete() const { return rows_resumed + rows_written == rows_total; }
+};
+
+// Runs the grid's runs of one shard. `trial(run, sink)` runs one trial and reports every cycle
+// 0..cycles-1 through the sink. Results go to <out>/<shard file>, rewritten atomically after every
+// new row and sorted in grid order, so the file does not depend on thread count or timing.
+template <typename Trial>
+RunnerSummary run_grid(const Grid& grid, Trial&& trial, const RunnerConfig& config) {
+  grid.validate();
+  namespace fs = std::filesystem;
+  if (config.out.empty()) fail("run_grid: no output folder given");
+  std::error_code ec;
+  fs::create_directories(config.out, ec);
+  if (ec || !fs::is_directory(config.out))
+    fail("{}: cannot create the output folder ({})", config.out.string(), ec ? ec.message() : "not a folder");
+  const fs::path sidecar = config.out / "grid.txt";
+  const fs::path results_path = config.out / config.shard.file_name();
+
+  // Refuse to mix grids: a folder's results belong to the grid its grid.txt describes.
+  if (fs::exists(sidecar)) {
+    const auto existing = detail::read_text(sidecar);
+    if (existing != grid.describe()) {
+      const Grid other = parse_grid(existing, sidecar.string());
+      const auto out = config.out.string();
+      auto recorded = [](const std::string& build) { return build.empty() ? std::string("not recorded") : build; };
+      const auto diff = differing_fields(other, grid);
+      if (diff == std::vector<std::string>{"build"})
+        fail("{}: holds results of another build ({}, this program is {}), whose models may differ; use a new --out "
+             "folder",
+             out, recorded(other.build), recorded(grid.build));
+      if (diff.empty())  // the same fields, another text (e.g. its comment was edited)
+        fail("{}: its grid.txt differs from this grid's description; use a new --out folder", out);
+      // Every field that differs, and the two values of the one-line fields a user most often changes.
+      std::string values;
+      if (other.settings != grid.settings)
+        values += fmt::format("; settings there '{}', here '{}'", other.settings, grid.settings);
+      if (other.build != grid.build)
+        values += fmt::format("; build there {}, here {}", recorded(other.build), recorded(grid.build));
+      std::string names;  // "trials, settings and build"
+      for (std::size_t i = 0; i < diff.size(); ++i)
+        names += (i == 0 ? "" : i + 1 == diff.size() ? " and " : ", ") + diff[i];
+      fail("{}: holds the results of another grid (its {} differ{}: see {}); use a new --out folder", out, names,
+           values, sidecar.string());
+    }
+  } else {
+    for (const auto& entry : fs::directory_iterator(config.out)) {
+      const auto name = entry.path().filename().string();
+      if (name.starts_with("results") && name.ends_with(".csv"))
+        fail("{}: holds {} but no grid.txt, so its grid is unknown; refusing to resume into it", config.out.string(), name);
+    }
+    detail::write_atomically(sidecar, grid.describe());
+  }
+
+  Results results(grid);
+  if (fs::exists(results_path)) results.parse_csv(detail::read_text(results_path), results_path.string());
+
+  auto runs = runs_of(grid, config.shard);
+  RunnerSummary summary;
+  summary.results = results_path;
+  summary.rows_total = static_cast<long long>(runs.size()) * grid.cycles;
+  auto index_of = [](const std::vector<std::string>& names, const std::string& n) {
+    return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin());
+  };
+  std::vector<Run> todo;
+  for (auto& r : runs) {
+    const int d = index_of(grid.domains, r.domain), s = index_of(grid.strategies, r.strategy);
+    int present = 0;
+    for (int c = 0; c < grid.cycles; ++c) present += results.contains({d, s, r.trial, c});
+    summary.rows_resumed += present;
+    r.resume_from = results.cycles_present(d, s, r.trial);
+    if (r.resume_from == grid.cycles) ++summary.runs_skipped;
+    else todo.push_back(r);
+  }
+  if (config.on_start) config.on_start(summary.rows_resumed, summary.rows_total);
+
+  detail::SigintGuard guard(config.handle_sigint);
+  std::atomic<bool> failed{false};
+  auto stop_requested = [&] {
+    return failed.load() || (config.handle_sigint && detail::sigint_flag().load()) || (config.stop && config.stop->load());
+  };
+  std::mutex mutex;
+  std::exception_ptr first_error;
+  std::atomic<std::size_t> next{0};
+
+  auto worker = [&] {
+    while (!stop_requested()) {
+      const std::size_t i = next++;
+      if (i >= todo.size()) return;
+      const Run& run = todo[i];
+      const int d = index_of(grid.domains, run.domain), s = index_of(grid.strategies, run.strategy);
+      int reported = 0;
+      CycleSink sink(
+          [&](int cycle, const CycleRecord& record) {
+            if (cycle != reported)
+              fail("trial reported cycle {} after {} cycles (cycles must come in order 0, 1, ...)", cycle, reported);
+            ++reported;
+            auto values = record.values();
+            std::lock_guard lock(mutex);
+            const Results::Key key{d, s, run.trial, cycle};
+            if (!results.contains(key)) {
+              results.insert(key, std::move(values), "trial");
+              detail::write_atomically(results_path, results.to_csv());
+              ++summary.rows_written;
+              if (config.on_cycle) config.on_cycle(run, cycle);
+            }
+            return !stop_requested();
+          },
+          grid.columns);
+      try {
+        trial(run, sink);
+        if (reported < grid.cycles && !stop_requested())
+          fail("trial returned after {} of {} cycles without being asked to stop", reported, grid.cycles);
+      } catch (...) {
+        std::lock_guard lock(mutex);
+        if (!first_error) {
+          try {
+            throw;
+          } catch (const std::exception& e) {
+            first_error = std::make_exception_ptr(
+                Error(fmt::format("run domain={} strategy={} trial={} seed={}: {}", run.domain, run.strategy, run.trial,
+                                  run.seed, e.what())));
+          } catch (...) {
+            first_error = std::current_exception();
+          }
+        }
+        failed.store(true);
+      }
+    }
+  };
+
+  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+  const std::size_t threads =
+      std::min<std::size_t>(todo.size(), config.threads > 0 ? static_cast<std::size_t>(config.threads) : hw);
+  if (threads <= 1) {
+    worker();
+  } else {
+    std::vector<std::thread> pool;
+    for (std::size_t t = 0; t < threads; ++t) pool.emplace_back(worker);
+    for (auto& t : pool) t.join();
+  }
+  if (first_error) std::rethrow_exception(first_error);
+  summary.interrupted = !summary.complete();
+  return summary;
+}
+
+}  // namespace dpa::agent
