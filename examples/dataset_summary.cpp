@@ -12,11 +12,7 @@
 
 namespace {
 
-std::string mask_text(const dpa::Mask& mask) {
-  std::string out = "{";
-  for (std::size_t i = 0; i < mask.size(); ++i) out += fmt::format("{}{}", i ? "," : "", mask[i]);
-  return out + "}";
-}
+std::string mask_text(const dpa::Mask& mask) { return fmt::format("{{{}}}", fmt::join(mask, ",")); }
 
 void print_summary(const dpa::csv::Dataset& data, double seconds, std::uintmax_t bytes) {
   const auto& t = data.transitions;

@@ -138,6 +138,8 @@ TEST_CASE("pipeline: describe_model lists every factor, symbol, partition, actio
   CHECK(lines_starting("  right-partition-") + lines_starting("  toggle-partition-") == m.actions().size());
   // Factor 0 is the x variable alone; the start symbols are marked as such.
   CHECK(text.find("  factor 0 variables [0] symbols ") != std::string::npos);
+  CHECK(dpa::abstraction::mask_text({0, 3, 4}) == "[0,3,4]");
+  CHECK(dpa::abstraction::mask_text({}) == "[]");
   std::size_t starts = 0;
   for (std::size_t at = 0; (at = text.find(" start\n", at)) != std::string::npos; ++at) ++starts;
   CHECK(starts == m.start_symbols().size());

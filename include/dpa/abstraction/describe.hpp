@@ -16,11 +16,7 @@
 namespace dpa::abstraction {
 
 // "[0,3,4]"
-inline std::string mask_text(const Mask& m) {
-  std::string out = "[";
-  for (std::size_t i = 0; i < m.size(); ++i) out += fmt::format("{}{}", i ? "," : "", m[i]);
-  return out + "]";
-}
+inline std::string mask_text(const Mask& m) { return fmt::format("[{}]", fmt::join(m, ",")); }
 
 template <typename Classifier, typename Density>
 std::string describe_model(const SymbolicModel<Classifier, Density>& m) {
