@@ -48,6 +48,8 @@ if(DPA_BUILD_TESTS)
   dpa_expect_refusal("an unknown domain in a grid" "unknown domain '9'" experiment --domains 9 --trials 1 --cycles 1 --out ${out})
   dpa_expect_refusal("an unknown strategy in a grid" "unknown strategy 'XX'" experiment --strategies XX --trials 1 --cycles 1 --out ${out})
   dpa_expect_refusal("zero trials" "trials" experiment --trials 0 --cycles 1 --out ${out})
+  dpa_expect_refusal("a missing folder to compare" "bad-input/none: does not exist"
+                     compare ${dpa_bad_input_out}/none ${dpa_bad_input_out}/none)
   # The summary's outcome table classifies every complete trial once.
   add_test(NAME "examples: treasure_game experiment summary classifies each trial's outcome"
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/outcomes

@@ -3,6 +3,7 @@
 //   treasure_game experiment [--domains 1,2,3,4,5] [--strategies AB,GB,DB] [--trials 10] [--cycles 15]
 //                            [--shard k/n] --out results/
 //   treasure_game merge --out results/ shard-dir-or-csv...      treasure_game plot results/
+//   treasure_game compare results-a/ results-b/   (an ablation: the same runs under other settings)
 // Every file is written atomically; a bad input ends with a message naming it and exit status 1.
 #include <algorithm>
 #include <cstdio>
@@ -432,6 +433,35 @@ std::string plot(const fs::path& folder) {
   return table;
 }
 
+// Two experiments of the same runs (an ablation: other settings or another build), cycle by cycle:
+// the paired cycles, how many succeed in each, which fail in one and succeed in the other, and
+// how many explored alike (the same options, transitions and initiation rows), as a markdown table.
+std::string compare(const fs::path& a_folder, const fs::path& b_folder) {
+  const auto a = dpa::agent::read_results(a_folder);
+  const auto b = dpa::agent::read_results(b_folder);
+  const auto cells = dpa::agent::compare_paired(a, b, "success", {"options", "transitions", "initiation"});
+  std::string out = fmt::format("A: {} ({})\nB: {} ({})\n\n", a_folder.string(), a.grid().settings, b_folder.string(),
+                                b.grid().settings);
+  out +=
+      "| domain | strategy | paired trials | paired cycles | A succeeds | B succeeds | gained by B | lost by B | "
+      "explored alike | trials better / worse in B | sign test p |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+  std::string detail;
+  for (const auto& c : cells) {
+    out += fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} / {} | {:.3g} |\n", c.domain, c.strategy, c.runs,
+                       c.cycles, c.succeeded_a, c.succeeded_b, c.gained, c.lost, c.alike, c.trials_better, c.trials_worse,
+                       c.sign_test_p);
+    // cycles are 1-based here, as `run` and the charts count them
+    auto cycles_text = [](const std::vector<std::pair<int, int>>& at) {
+      std::string text;
+      for (const auto& [trial, cycle] : at) text += fmt::format("{}trial {} cycle {}", text.empty() ? "" : ", ", trial, cycle + 1);
+      return text;
+    };
+    if (c.gained) detail += fmt::format("{} {} gained: {}\n", c.domain, c.strategy, cycles_text(c.gained_at));
+    if (c.lost) detail += fmt::format("{} {} lost: {}\n", c.domain, c.strategy, cycles_text(c.lost_at));
+  }
+  return out + (detail.empty() ? std::string() : "\n" + detail);
+}
+
 int experiment_command(const ExperimentArgs& args) {
   check_protocol(args.protocol, args.cycles);
   const auto grid = make_grid(args);
@@ -533,6 +563,11 @@ int main(int argc, char** argv) {
   merge_cmd->add_option("--out", merge_out, "folder for the merged results")->required();
   merge_cmd->add_option("inputs", merge_inputs, "shard folders or results CSV files")->required();
 
+  fs::path compare_a, compare_b;
+  auto* compare_cmd = app.add_subcommand("compare", "two experiments of the same runs, cycle by cycle (an ablation)");
+  compare_cmd->add_option("a", compare_a, "experiment folder A")->required();
+  compare_cmd->add_option("b", compare_b, "experiment folder B (the same domains, strategies, trials and seed)")->required();
+
   fs::path plot_dir;
   auto* plot_cmd = app.add_subcommand("plot", "charts and summary table of an experiment folder");
   plot_cmd->add_option("folder", plot_dir, "experiment folder")->required();
@@ -551,6 +586,10 @@ int main(int argc, char** argv) {
       for (const auto& r : m.incomplete_runs) fmt::print("  incomplete: {}\n", r);
       fmt::print("\n{}", plot(merge_out));
       return m.incomplete_runs.empty() ? 0 : 2;
+    }
+    if (*compare_cmd) {
+      fmt::print("{}", compare(compare_a, compare_b));
+      return 0;
     }
     if (*plot_cmd) {
       fmt::print("{}", plot(plot_dir));

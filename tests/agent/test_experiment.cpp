@@ -308,3 +308,59 @@ TEST_CASE("Wilson intervals and per-cycle summaries", "[experiment]") {
       }
   CHECK_THROWS_WITH(summarize(r, "plan"), Catch::Contains("not a number"));
 }
+
+TEST_CASE("Two experiments of the same runs are compared cycle by cycle", "[experiment]") {
+  TempDir dir_a("compare_a"), dir_b("compare_b"), dir_c("compare_c");
+  const Grid ga = small_grid();
+  run_grid(ga, FakeTrial{}, {.out = dir_a.path, .threads = 2});
+  // b: other settings, and a trial that differs from FakeTrial in two places only
+  Grid gb = small_grid();
+  gb.settings = "another setting";
+  gb.domains = {"d2", "d1"};  // paired by name, not by position
+  auto changed = [](const Run& run, CycleSink& sink) {
+    for (int c = 0; c < run.cycles; ++c) {
+      bool success = (run.seed >> c) % 3 == 0;
+      int options = c + 2;
+      if (run.domain == "d1" && run.strategy == "GB" && run.trial == 1 && c == 2) success = !success;
+      if (run.domain == "d2" && run.strategy == "DB" && run.trial == 0 && c == 3) options = 99;
+      auto r = sink.record();
+      r.set("success", success).set("options", options).set("plan", "p");
+      if (!sink.report(c, r)) return;
+    }
+  };
+  run_grid(gb, changed, {.out = dir_b.path, .threads = 2});
+  const auto cells = compare_paired(read_results(dir_a.path), read_results(dir_b.path), "success", {"options"});
+  REQUIRE(cells.size() == 6);
+  CHECK(cells[0].domain == "d1");  // the first experiment's order
+  CHECK(cells[0].strategy == "AB");
+  const bool flipped_was_success = (run_seed(ga.seed, "d1", "GB", 1) >> 2) % 3 == 0;
+  for (const auto& cell : cells) {
+    INFO(cell.domain << " " << cell.strategy);
+    CHECK(cell.runs == 3);
+    CHECK(cell.cycles == 12);
+    const bool flipped = cell.domain == "d1" && cell.strategy == "GB";
+    CHECK(cell.gained == (flipped && !flipped_was_success ? 1 : 0));
+    CHECK(cell.lost == (flipped && flipped_was_success ? 1 : 0));
+    CHECK(cell.succeeded_b - cell.succeeded_a == cell.gained - cell.lost);
+    if (flipped) CHECK((flipped_was_success ? cell.lost_at : cell.gained_at) == std::vector<std::pair<int, int>>{{1, 2}});
+    CHECK(cell.alike == (cell.domain == "d2" && cell.strategy == "DB" ? 11 : 12));
+    CHECK(cell.trials_better == (flipped && !flipped_was_success ? 1 : 0));
+    CHECK(cell.trials_worse == (flipped && flipped_was_success ? 1 : 0));
+    CHECK(cell.sign_test_p == Approx(1.0));  // one trial of three differs: no evidence
+  }
+  // the sign test: 9 of 9 differing trials one way gives 2/512; 5 against 4 is no evidence
+  CHECK(sign_test(9, 0) == Approx(2.0 / 512));
+  CHECK(sign_test(0, 9) == Approx(2.0 / 512));
+  CHECK(sign_test(8, 2) == Approx(2.0 * (1 + 10 + 45) / 1024));
+  CHECK(sign_test(5, 4) == Approx(1.0));
+  CHECK(sign_test(0, 0) == Approx(1.0));
+
+  // another experiment seed: the same names are other runs, so nothing pairs
+  Grid gc = small_grid();
+  gc.seed = 7;
+  run_grid(gc, FakeTrial{}, {.out = dir_c.path, .threads = 2});
+  CHECK_THROWS_WITH(compare_paired(read_results(dir_a.path), read_results(dir_c.path), "success"),
+                    Catch::Contains("no run in common"));
+  CHECK_THROWS_WITH(compare_paired(read_results(dir_a.path), read_results(dir_b.path), "success", {"nope"}),
+                    Catch::Contains("column 'nope' is not in both"));
+}

@@ -1,13 +1,17 @@
-// Summaries of an experiment's results: per-cycle means over trials with Wilson intervals.
+// Summaries of an experiment's results: per-cycle means over trials with Wilson intervals, and the
+// paired comparison of two experiments that ran the same runs under other settings or code.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <string_view>
 #include <tuple>
 #include <utility>
 #include <vector>
 
+#include "dpa/core/error.hpp"
+#include "dpa/agent/experiment/grid.hpp"
 #include "dpa/agent/experiment/results.hpp"
 
 namespace dpa::agent {
@@ -56,6 +60,99 @@ inline std::vector<std::vector<std::vector<CellSummary>>> summarize(const Result
         cell.mean = sums[d][s][c] / cell.trials;
         std::tie(cell.low, cell.high) = wilson_interval(sums[d][s][c], cell.trials);
       }
+  return out;
+}
+
+// Two experiments cell by cell, (domain, strategy) of the first in its order: the runs present in
+// both (same domain, strategy, trial and run seed) are paired cycle by cycle, which is what an
+// ablation needs (10 trials are too few to tell 60% from 70% unpaired; a paired cycle that fails in
+// one and succeeds in the other is the evidence).
+struct PairedCell {
+  std::string domain, strategy;
+  int runs = 0;            // trials with rows in both experiments
+  int cycles = 0;          // (trial, cycle) rows in both
+  int succeeded_a = 0, succeeded_b = 0;
+  int gained = 0;          // succeeded in b, not in a
+  int lost = 0;            // succeeded in a, not in b
+  int alike = 0;           // rows whose `alike` columns agree (e.g. the same exploration)
+  std::vector<std::pair<int, int>> gained_at, lost_at;  // (trial, cycle), 0-based as in the CSV
+  // Trials with more (fewer) successful paired cycles in b, and the exact two-sided sign test of
+  // those counts: trials are independent, the cycles of one trial are not, so the test is over trials.
+  int trials_better = 0, trials_worse = 0;
+  double sign_test_p = 1;
+};
+
+// The exact two-sided sign test: the probability, with no difference, of a split of better + worse
+// trials at least as uneven as this one.
+inline double sign_test(int better, int worse) {
+  const int n = better + worse, k = std::min(better, worse);
+  if (n == 0) return 1.0;
+  double tail = 0, term = std::ldexp(1.0, -n);  // C(n, 0) / 2^n
+  for (int i = 0; i <= k; ++i) {
+    tail += term;
+    term = term * (n - i) / (i + 1);
+  }
+  return std::min(1.0, 2 * tail);
+}
+
+// `metric` is read as success when above 0.5; `alike` names columns both experiments have whose
+// equality means the two runs did the same in that cycle (for the Treasure Game: options,
+// transitions, initiation). Throws when no run is common to both, or a column is missing.
+inline std::vector<PairedCell> compare_paired(const Results& a, const Results& b, std::string_view metric,
+                                              const std::vector<std::string>& alike = {}) {
+  const auto& ga = a.grid();
+  const auto& gb = b.grid();
+  for (const auto* g : {&ga, &gb}) {
+    for (const auto& column : alike)
+      if (std::find(g->columns.begin(), g->columns.end(), column) == g->columns.end())
+        fail("compare: column '{}' is not in both experiments", column);
+    if (std::find(g->columns.begin(), g->columns.end(), metric) == g->columns.end())
+      fail("compare: column '{}' is not in both experiments", metric);
+  }
+  auto index_in = [](const std::vector<std::string>& names, const std::string& name) {
+    const auto it = std::find(names.begin(), names.end(), name);
+    return it == names.end() ? -1 : static_cast<int>(it - names.begin());
+  };
+  auto text = [](const Results& r, const Results::Key& k, const std::string& column) {
+    const auto& cols = r.grid().columns;
+    return r.rows().at(k)[static_cast<std::size_t>(std::find(cols.begin(), cols.end(), column) - cols.begin())];
+  };
+  std::vector<PairedCell> out;
+  for (std::size_t d = 0; d < ga.domains.size(); ++d)
+    for (std::size_t s = 0; s < ga.strategies.size(); ++s) {
+      const int db = index_in(gb.domains, ga.domains[d]), sb = index_in(gb.strategies, ga.strategies[s]);
+      if (db < 0 || sb < 0) continue;
+      PairedCell cell;
+      cell.domain = ga.domains[d];
+      cell.strategy = ga.strategies[s];
+      for (int t = 0; t < std::min(ga.trials, gb.trials); ++t) {
+        if (run_seed(ga.seed, ga.domains[d], ga.strategies[s], t) != run_seed(gb.seed, ga.domains[d], ga.strategies[s], t))
+          continue;  // another run under the same name
+        bool paired = false;
+        int difference = 0;  // successful cycles in b minus in a
+        for (int c = 0; c < std::min(ga.cycles, gb.cycles); ++c) {
+          const Results::Key ka{int(d), int(s), t, c}, kb{db, sb, t, c};
+          if (!a.contains(ka) || !b.contains(kb)) continue;
+          paired = true;
+          ++cell.cycles;
+          const bool sa = a.number(ka, metric) > 0.5, sbb = b.number(kb, metric) > 0.5;
+          cell.succeeded_a += sa;
+          cell.succeeded_b += sbb;
+          difference += int(sbb) - int(sa);
+          if (sbb && !sa) ++cell.gained, cell.gained_at.emplace_back(t, c);
+          if (sa && !sbb) ++cell.lost, cell.lost_at.emplace_back(t, c);
+          cell.alike += std::all_of(alike.begin(), alike.end(),
+                                    [&](const std::string& col) { return text(a, ka, col) == text(b, kb, col); });
+        }
+        cell.runs += paired;
+        cell.trials_better += difference > 0;
+        cell.trials_worse += difference < 0;
+      }
+      cell.sign_test_p = sign_test(cell.trials_better, cell.trials_worse);
+      if (cell.cycles > 0) out.push_back(std::move(cell));
+    }
+  if (out.empty())
+    fail("compare: the two experiments have no run in common (the same domain, strategy, trial and seed)");
   return out;
 }
 
