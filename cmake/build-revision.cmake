@@ -1,6 +1,8 @@
 # Writes OUT, a header defining DPA_BUILD_REVISION: the git commit of SOURCE_DIR, with "-dirty.<hash
-# of the uncommitted changes>" when include/ or examples/ differ from it, or "unknown" outside a git
-# checkout. Run at every build (examples/CMakeLists.txt); OUT is rewritten only when the text
+# of the uncommitted changes>" when include/ or examples/ differ from it (a tracked file changed, or
+# a source file git does not track yet: a new header, a new program), or "unknown" outside a git
+# checkout. Untracked files that are not sources (experiment folders under examples/results/) do
+# not count. Run at every build (examples/CMakeLists.txt); OUT is rewritten only when the text
 # changes, so an unchanged tree recompiles nothing. The experiment runner records it in grid.txt and
 # refuses to resume a folder another build wrote.
 set(revision unknown)
@@ -10,13 +12,23 @@ if(GIT_EXECUTABLE)
   if(NOT head_failed AND head)
     set(revision ${head})
     execute_process(COMMAND ${GIT_EXECUTABLE} -C ${SOURCE_DIR} diff HEAD -- include examples
-                    COMMAND ${GIT_EXECUTABLE} hash-object --stdin
-                    OUTPUT_VARIABLE changes OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-    execute_process(COMMAND ${GIT_EXECUTABLE} -C ${SOURCE_DIR} diff --quiet HEAD -- include examples
-                    RESULT_VARIABLE dirty ERROR_QUIET)
-    if(dirty AND changes)
-      string(SUBSTRING ${changes} 0 8 changes)
-      string(APPEND revision "-dirty.${changes}")
+                    OUTPUT_VARIABLE changes ERROR_QUIET)
+    # git pathspecs: "*" also matches "/", so these reach every folder below.
+    execute_process(COMMAND ${GIT_EXECUTABLE} -C ${SOURCE_DIR} ls-files --others --exclude-standard --
+                            include examples/*.cpp examples/*.hpp examples/*.h examples/*CMakeLists.txt
+                            examples/*.cmake examples/*.map
+                    OUTPUT_VARIABLE untracked OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+    if(untracked)
+      string(REPLACE "\n" ";" untracked_files "${untracked}")
+      foreach(f IN LISTS untracked_files)
+        file(READ ${SOURCE_DIR}/${f} content)
+        string(APPEND changes "untracked ${f}\n${content}")
+      endforeach()
+    endif()
+    if(NOT changes STREQUAL "")
+      string(SHA1 digest "${changes}")
+      string(SUBSTRING ${digest} 0 8 digest)
+      string(APPEND revision "-dirty.${digest}")
     endif()
   endif()
 endif()

@@ -70,3 +70,12 @@ target_link_libraries(dpa_header_check PRIVATE dpa::dpa dpa_warnings)
 target_compile_options(dpa_header_check PRIVATE -O0)
 endif()
 add_subdirectory(fuzz)
+
+# The build revision that experiments record (cmake/build-revision.cmake) tells a clean tree from a
+# changed one, untracked sources included.
+find_package(Git QUIET)
+if(GIT_EXECUTABLE)
+  add_test(NAME "cmake: the build revision marks changed and untracked sources dirty"
+           COMMAND ${CMAKE_COMMAND} -DGIT_EXECUTABLE=${GIT_EXECUTABLE} -DSCRIPT=${PROJECT_SOURCE_DIR}/cmake/build-revision.cmake
+                   -DWORK=${CMAKE_CURRENT_BINARY_DIR}/build-revision-test -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/build_revision.cmake)
+endif()
