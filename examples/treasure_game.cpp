@@ -179,8 +179,8 @@ const std::vector<std::string>& metric_columns() {
   static const std::vector<std::string> columns{
       "success",        "success_rate",   "replan_success_rate", "options",      "transitions",   "initiation",
       "symbols",        "actions",        "goal_symbols",        "task_plan_length", "task_plan_probability",
-      "target_plan_length", "target_attempts", "time_discover", "time_collect", "time_abstraction", "time_plan",
-      "time_check",     "time_total"};
+      "target_plan_length", "target_attempts", "targets_untranslated", "targets_unsolved", "targets_at_start",
+      "time_discover",  "time_collect",   "time_abstraction",    "time_plan",    "time_check",    "time_total"};
   return columns;
 }
 
@@ -198,6 +198,9 @@ void fill(dpa::agent::CycleRecord& rec, const CycleReport& r) {
       .set("task_plan_probability", r.task_plan_probability)
       .set("target_plan_length", r.exploration_plan.size())
       .set("target_attempts", r.target_attempts)
+      .set("targets_untranslated", r.targets_untranslated)
+      .set("targets_unsolved", r.targets_unsolved)
+      .set("targets_at_start", r.targets_at_start)
       .set("time_discover", r.seconds.discover)
       .set("time_collect", r.seconds.collect)
       .set("time_abstraction", r.seconds.abstraction)
@@ -207,9 +210,15 @@ void fill(dpa::agent::CycleRecord& rec, const CycleReport& r) {
 }
 
 std::string one_line(const CycleReport& r) {
-  return fmt::format("cycle {:>2}: options {:>2} transitions {:>6} symbols {:>3} actions {:>4} | ω^EX {:>2} | ω^g {} | "
+  // A cycle whose targets all failed says why: it explores by random walk alone.
+  const std::string no_exploration =
+      r.exploration_plan.empty() && r.targets_untranslated + r.targets_unsolved + r.targets_at_start > 0
+          ? fmt::format(" ({} targets: {} without symbols, {} without a plan, {} at the start)", r.target_attempts,
+                        r.targets_untranslated, r.targets_unsolved, r.targets_at_start)
+          : std::string();
+  return fmt::format("cycle {:>2}: options {:>2} transitions {:>6} symbols {:>3} actions {:>4} | ω^EX {:>2}{} | ω^g {} | "
                      "success {} ({}/{} runs, replanning {}/{}) | {:.1f}s",
-                     r.cycle + 1, r.options, r.transitions, r.symbols, r.actions, r.exploration_plan.size(),
+                     r.cycle + 1, r.options, r.transitions, r.symbols, r.actions, r.exploration_plan.size(), no_exploration,
                      r.task_plan_found ? fmt::format("{:>2} options{}", r.task_plan.size(), r.goal_translated ? "*" : " ")
                                        : (r.goal_symbols ? "no plan    " : "no goal    "),
                      r.success() ? "yes" : "no ", r.check_successes, r.check_runs, r.replan_successes, r.replan_runs,

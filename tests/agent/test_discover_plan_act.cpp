@@ -93,10 +93,36 @@ TEST_CASE("The loop learns the switch corridor: options and data only grow, late
   CHECK_THAT(plan, Catch::StartsWith("[ 1:"));
   CHECK(loop.task_problem().has_value());
   CHECK(loop.task_problem()->name == "task_goal");
-  // distance babbling found targets and planned to them
+  // distance babbling found targets and planned to them; every attempt without ω^EX is accounted for
   bool explored = false;
-  for (const auto& r : reports) explored = explored || !r.exploration_plan.empty();
+  for (const auto& r : reports) {
+    explored = explored || !r.exploration_plan.empty();
+    if (r.model_built)
+      CHECK(r.targets_untranslated + r.targets_unsolved + r.targets_at_start ==
+            r.target_attempts - (r.exploration_plan.empty() ? 0 : 1));
+  }
   CHECK(explored);
+}
+
+TEST_CASE("Target attempts that give no exploration plan are counted by cause", "[dpa]") {
+  // A search budget of no expansions: only a target that holds at the start is "reached".
+  auto config = small_config();
+  config.target_budget = {0, 2.0};
+  Loop<dpa::agent::DistanceGoalBabbling> loop(SwitchCorridor{}, KnnAbstraction{}, dpa::planning::DeterminizedAStar{},
+                                              dpa::agent::DistanceGoalBabbling{}, config, knn1());
+  dpa::Rng rng(17);
+  const auto reports = loop.run(4, rng);
+  int unsolved = 0;
+  for (const auto& r : reports) {
+    INFO("cycle " << r.cycle + 1);
+    if (!r.model_built) continue;
+    CHECK(r.targets_untranslated + r.targets_unsolved + r.targets_at_start ==
+          r.target_attempts - (r.exploration_plan.empty() ? 0 : 1));
+    CHECK(r.exploration_plan.empty());
+    CHECK(r.targets_unsolved + r.targets_at_start == r.target_attempts);  // every symbol set translates here
+    unsolved += r.targets_unsolved;
+  }
+  CHECK(unsolved > 0);
 }
 
 TEST_CASE("Without goal symbols from the model, the goal states reached are translated; exploration is unchanged",

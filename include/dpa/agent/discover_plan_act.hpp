@@ -84,6 +84,10 @@ struct CycleReport {
   std::size_t partitions = 0, symbols = 0, actions = 0, factors = 0;
   // the target and ω^EX (for the next cycle)
   int target_attempts = 0;  // goal-selector calls made
+  // Why attempts gave no ω^EX: no symbols fit the target (the translation found none), no plan
+  // within target_budget, or an empty plan (the target already holds at the start). A cycle whose
+  // attempts all fail explores by the collection's random walk alone, as action babbling does.
+  int targets_untranslated = 0, targets_unsolved = 0, targets_at_start = 0;
   std::optional<State> target{};
   std::vector<int> target_symbols;
   double target_score = 0;
@@ -309,12 +313,18 @@ private:
       ++r.target_attempts;
       if (!target) return;  // action babbling, or nothing visited
       auto t = translator_.translate(*target, m, visited, rng);
-      if (!t) continue;
+      if (!t) {
+        ++r.targets_untranslated;
+        continue;
+      }
       auto problem = m.problem(m.start_symbols(), t->symbols, "im_goal");
       const auto task = planning::compile(*domain_, problem);
       auto plan = planner_.solve(task, config_.target_budget);
       // An empty plan means the target already holds at the start: no exploration gained, try again.
-      if (!plan || plan->empty()) continue;
+      if (!plan || plan->empty()) {
+        ++(plan ? r.targets_at_start : r.targets_unsolved);
+        continue;
+      }
       plan_ = options_of(m, *plan);
       r.target = std::move(target);
       r.target_symbols = t->symbols;
