@@ -179,8 +179,8 @@ const std::vector<std::string>& metric_columns() {
   static const std::vector<std::string> columns{
       "success",        "success_rate",   "replan_success_rate", "options",      "transitions",   "initiation",
       "symbols",        "actions",        "goal_symbols",        "task_plan_length", "task_plan_probability",
-      "target_plan_length", "target_attempts", "targets_untranslated", "targets_unsolved", "targets_at_start",
-      "time_discover",  "time_collect",   "time_abstraction",    "time_plan",    "time_check",    "time_total"};
+      "target_plan_length", "target_attempts", "targets_untranslated", "targets_unsolved", "targets_out_of_budget",
+      "targets_at_start", "time_discover", "time_collect", "time_abstraction", "time_plan", "time_check", "time_total"};
   return columns;
 }
 
@@ -200,6 +200,7 @@ void fill(dpa::agent::CycleRecord& rec, const CycleReport& r) {
       .set("target_attempts", r.target_attempts)
       .set("targets_untranslated", r.targets_untranslated)
       .set("targets_unsolved", r.targets_unsolved)
+      .set("targets_out_of_budget", r.targets_out_of_budget)
       .set("targets_at_start", r.targets_at_start)
       .set("time_discover", r.seconds.discover)
       .set("time_collect", r.seconds.collect)
@@ -213,8 +214,9 @@ std::string one_line(const CycleReport& r) {
   // A cycle whose targets all failed says why: it explores by random walk alone.
   const std::string no_exploration =
       r.exploration_plan.empty() && r.targets_untranslated + r.targets_unsolved + r.targets_at_start > 0
-          ? fmt::format(" ({} targets: {} without symbols, {} without a plan, {} at the start)", r.target_attempts,
-                        r.targets_untranslated, r.targets_unsolved, r.targets_at_start)
+          ? fmt::format(" ({} targets: {} without symbols, {} without a plan ({} at the search budget), {} at the start)",
+                        r.target_attempts, r.targets_untranslated, r.targets_unsolved, r.targets_out_of_budget,
+                        r.targets_at_start)
           : std::string();
   return fmt::format("cycle {:>2}: options {:>2} transitions {:>6} symbols {:>3} actions {:>4} | ω^EX {:>2}{} | ω^g {} | "
                      "success {} ({}/{} runs, replanning {}/{}) | {:.1f}s",

@@ -120,6 +120,7 @@ TEST_CASE("Target attempts that give no exploration plan are counted by cause", 
           r.target_attempts - (r.exploration_plan.empty() ? 0 : 1));
     CHECK(r.exploration_plan.empty());
     CHECK(r.targets_unsolved + r.targets_at_start == r.target_attempts);  // every symbol set translates here
+    CHECK(r.targets_out_of_budget == r.targets_unsolved);  // A* stopped by the budget, not by an empty frontier
     unsolved += r.targets_unsolved;
   }
   CHECK(unsolved > 0);

@@ -88,6 +88,9 @@ struct CycleReport {
   // within target_budget, or an empty plan (the target already holds at the start). A cycle whose
   // attempts all fail explores by the collection's random walk alone, as action babbling does.
   int targets_untranslated = 0, targets_unsolved = 0, targets_at_start = 0;
+  // Of the unsolved: the search stopped at its budget (the target may be reachable in the model),
+  // as far as the planner tells (planning::DeterminizedAStar::last_stats); the rest are unreachable.
+  int targets_out_of_budget = 0;
   std::optional<State> target{};
   std::vector<int> target_symbols;
   double target_score = 0;
@@ -323,6 +326,8 @@ private:
       // An empty plan means the target already holds at the start: no exploration gained, try again.
       if (!plan || plan->empty()) {
         ++(plan ? r.targets_at_start : r.targets_unsolved);
+        if constexpr (requires { planner_.last_stats().budget_exhausted; })
+          r.targets_out_of_budget += !plan && planner_.last_stats().budget_exhausted;
         continue;
       }
       plan_ = options_of(m, *plan);
