@@ -70,6 +70,7 @@ struct Protocol {
   bool require_support = false;    // GroundingConfig::require_support, in the model and the goal translation
   int goal_states = 5;  // DiscoverPlanActConfig::goal_translation_states (0 = the reference: classifier only)
   bool narrow_goal = false;  // DiscoverPlanActConfig::narrow_model_goal
+  bool producible_targets = false;  // StateToSymbolsConfig::producible_only (targets and translated goals)
   int abstraction_threads = 0;  // 0 = OpenMP's default
 
   int steps_for(int domain) const { return dpa_steps > 0 ? dpa_steps : tg::paper_dpa_steps[domain - 1]; }
@@ -78,12 +79,12 @@ struct Protocol {
     // The opt-in rules are named only when on. Grids measured before the goal-state translation
     // existed have no goal_states entry, so they are not resumed with it (their cycles had none).
     return fmt::format("dpa_eps={} dpa_steps={} d_eps={} d_steps={} check_runs={} replan_runs={} target_attempts={} "
-                       "sigma={} planner=astar-hmax-most-likely{}{}{}{}",
+                       "sigma={} planner=astar-hmax-most-likely{}{}{}{}{}",
                        dpa_eps, dpa_steps > 0 ? std::to_string(dpa_steps) : "paper", d_eps, d_steps, check_runs,
                        replan_runs, target_attempts, sigma, resolve_conflicts ? " resolve_conflicts" : "",
                        require_support ? " require_support" : "",
                        goal_states > 0 ? fmt::format(" goal_states={}", goal_states) : "",
-                       narrow_goal ? " narrow_goal" : "");
+                       narrow_goal ? " narrow_goal" : "", producible_targets ? " producible_targets" : "");
   }
 };
 
@@ -99,6 +100,7 @@ dpa::agent::DiscoverPlanActConfig loop_config(const Protocol& p, int domain_step
   c.translation.search.require_support = p.require_support;
   c.goal_translation_states = p.goal_states;
   c.narrow_model_goal = p.narrow_goal;
+  c.translation.producible_only = p.producible_targets;
   return c;
 }
 
@@ -541,6 +543,8 @@ int main(int argc, char** argv) {
                   "a precondition symbol must hold in one of its partition's start states (off by default)");
     cmd->add_flag("--narrow-goal", p.narrow_goal,
                   "narrow the model's goal symbols with the end states that were not goals (off by default)");
+    cmd->add_flag("--producible-targets", p.producible_targets,
+                  "translate targets and goal states only into symbols the model can make true (off by default)");
     cmd->add_option("--goal-states", p.goal_states,
                     "without goal symbols from the model, translate up to this many goal states (0 = off)");
   };

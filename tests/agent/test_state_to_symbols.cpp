@@ -192,3 +192,54 @@ TEST_CASE("narrow_goal narrows from the first goal state in which the goal holds
   none.append(0, start, State{{0.1, 1.0}}, -1);
   CHECK(dpa::agent::narrow_goal({open}, none, m) == std::vector<int>{open});
 }
+
+namespace {
+
+// The corridor model as the translator sees it, with its grounded actions hidden: only the start
+// symbols are then producible.
+struct WithoutActions {
+  const KnnAbstraction::Model* model;
+  const auto& factors() const { return model->factors(); }
+  const auto& vocabulary() const { return model->vocabulary(); }
+  std::size_t symbol_count() const { return model->symbol_count(); }
+  const std::vector<int>& start_symbols() const { return model->start_symbols(); }
+  const std::vector<dpa::abstraction::GroundedAction>& actions() const { return none; }
+  std::vector<dpa::abstraction::GroundedAction> none;
+};
+
+}  // namespace
+
+TEST_CASE("With producible_only, targets translate only into symbols the model can make true", "[state_to_symbols]") {
+  const auto& w = world();
+  // producible: the start symbols and every symbol an action's outcome adds
+  const auto flags = dpa::agent::producible_symbols(w.model);
+  REQUIRE(flags.size() == w.model.symbol_count());
+  for (int s : w.model.start_symbols()) CHECK(flags[static_cast<std::size_t>(s)]);
+  int produced = 0;
+  for (std::size_t id = 0; id < flags.size(); ++id) {
+    bool added = false;
+    for (const auto& a : w.model.actions())
+      for (const auto& o : a.outcomes) added = added || std::count(o.add.begin(), o.add.end(), int(id)) > 0;
+    const bool start = std::count(w.model.start_symbols().begin(), w.model.start_symbols().end(), int(id)) > 0;
+    CHECK(bool(flags[id]) == (added || start));
+    produced += added && !start;
+  }
+  CHECK(produced > 0);  // the corridor's moves and the switch make symbols beyond the start
+
+  Translator open({}, knn1()), producible({.producible_only = true}, knn1());
+  const auto visited = dpa::agent::detail::visited_states(w.td);
+  const State behind_door{{0.9, 1.0}};
+  // every corridor symbol is producible, so the restriction changes nothing there
+  dpa::Rng a(3), b(3);
+  REQUIRE(open.translate(behind_door, w.model, visited, a));
+  CHECK(producible.translate(behind_door, w.model, visited, b)->symbols ==
+        open.translate(behind_door, w.model, visited, a = dpa::Rng(3))->symbols);
+  // without actions only the start symbols are producible: the far target has none that fits,
+  // while the start state still translates into the start symbols
+  const WithoutActions bare{&w.model, {}};
+  CHECK(open.translate(behind_door, bare, visited, a));
+  CHECK_FALSE(producible.translate(behind_door, bare, visited, b));
+  auto at_start = producible.translate(State{{0.1, 0.0}}, bare, visited, b, dpa::agent::SymbolScope::all_factors);
+  REQUIRE(at_start);
+  CHECK(at_start->symbols == w.model.start_symbols());
+}

@@ -118,11 +118,16 @@ std::vector<double> score_assignments(const std::vector<std::vector<int>>& assig
 // factor) whose score exceeds `accept`, in enumeration order (factor order, then symbol id).
 // `context`: real full-dimensional states (the positives the classifier was trained on); they
 // supply the variables no searched factor covers, which the classifier does not read, so nothing
-// is zero-filled. `scorer(points) -> Eigen::VectorXd` gives one probability per column.
+// is zero-filled. `scorer(points) -> Eigen::VectorXd` gives one probability per column. `allowed`,
+// when not empty, holds one flag per symbol id: only flagged symbols are candidates (a factor with
+// none then admits no conjunction).
 template <typename Density, typename Scorer>
 std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const int> factor_ids, const FactorSet& factors,
                                            const Vocabulary<Density>& vocabulary, const Points& context, double accept,
-                                           const GroundingConfig& config, SearchStats* stats_out = nullptr) {
+                                           const GroundingConfig& config, SearchStats* stats_out = nullptr,
+                                           std::span<const char> allowed = {}) {
+  if (!allowed.empty() && allowed.size() != vocabulary.size())
+    fail("find_conjunctions: {} symbol flags for a vocabulary of {} symbols", allowed.size(), vocabulary.size());
   (void)factors;
   if (context.cols() == 0) fail("find_conjunctions: no context states");
   SearchStats stats;
@@ -147,6 +152,7 @@ std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const
   std::vector<std::vector<int>> cand(F);
   for (std::size_t k = 0; k < F; ++k) {
     auto all = vocabulary.on_factor(factor_ids[k]);
+    if (!allowed.empty()) std::erase_if(all, [&](int id) { return !allowed[static_cast<std::size_t>(id)]; });
     stats.candidates += static_cast<Index>(all.size());
     if (config.require_support) {
       std::vector<int> supported;

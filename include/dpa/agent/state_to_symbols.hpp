@@ -48,6 +48,13 @@ struct StateToSymbolsConfig {
   // symbol that fits the target at all, search again without those factors (the goal then leaves
   // them free). Off = the paper's procedure to the letter: such a target gets no goal.
   bool drop_unmatched_factors = true;
+  // Candidates only among the symbols the model can make true: the start symbols and those some
+  // grounded action's outcome adds (producible_symbols). Off = every symbol of the vocabulary, the
+  // paper's procedure. A symbol learned from a partition too rare to have an action (one toggle of
+  // a lever in the data: 1 start state against 9,999 negatives, no precondition scores) is no target
+  // a plan can reach; with it in the conjunction every attempt of a cycle can fail, and distance
+  // babbling, whose retries keep choosing the same far states, then explores by random walk alone.
+  bool producible_only = false;
   // Bounds of the conjunction search: the same pruning, product cap and beam as operator grounding.
   // m, the samples per candidate, is the symbols' own fixed sample count (SymbolConfig::samples,
   // 100 by default): scores then come from the same samples the grounding used.
@@ -132,6 +139,17 @@ std::vector<int> exclude_non_goals(std::vector<int> symbols, const Eigen::Matrix
   }
   std::stable_sort(symbols.begin(), symbols.end(), [&](int a, int b) { return factor_of(a) < factor_of(b); });
   return symbols;
+}
+
+// One flag per symbol id: the start symbols, and every symbol some outcome of a grounded action adds.
+template <typename Model>
+std::vector<char> producible_symbols(const Model& model) {
+  std::vector<char> out(model.symbol_count(), 0);
+  for (int id : model.start_symbols()) out[static_cast<std::size_t>(id)] = 1;
+  for (const auto& action : model.actions())
+    for (const auto& outcome : action.outcomes)
+      for (int id : outcome.add) out[static_cast<std::size_t>(id)] = 1;
+  return out;
 }
 
 // The end states of `transitions` without the goal flag: at most `cap`, evenly spaced in row order.
@@ -222,9 +240,10 @@ public:
     // 4. the bounded subset search, scored on the ball's real states for the unsearched variables.
     const Points context = abstraction::gather(visited, pos_cols);
     auto scorer = [&](const Points& X) { return Eigen::VectorXd(c.probabilities(X)); };
+    const std::vector<char> allowed = config_.producible_only ? producible_symbols(model) : std::vector<char>{};
     auto search = [&](const std::vector<int>& fs) {
       return abstraction::find_conjunctions(scorer, fs, factors, model.vocabulary(), context, config_.min_score - 1e-12,
-                                            config_.search, &out.search);
+                                            config_.search, &out.search, allowed);
     };
     auto found = search(out.factors);
     if (found.empty() && config_.drop_unmatched_factors && out.factors.size() > 1) {
@@ -234,7 +253,8 @@ public:
       for (int f : out.factors) {
         abstraction::SearchStats one;
         const std::vector<int> single{f};
-        abstraction::find_conjunctions(scorer, single, factors, model.vocabulary(), context, 1.0, config_.search, &one);
+        abstraction::find_conjunctions(scorer, single, factors, model.vocabulary(), context, 1.0, config_.search, &one,
+                                       allowed);
         if (one.candidates > one.pruned) kept.push_back(f);
         else out.dropped_factors.push_back(f);
       }
