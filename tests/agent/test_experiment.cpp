@@ -120,6 +120,13 @@ TEST_CASE("Bad grids are refused with the field named", "[experiment]") {
   g.build.clear();
   CHECK(g.describe().find("build:") == std::string::npos);
   CHECK(parse_grid(g.describe(), "grid.txt").build.empty());
+  // a sidecar whose lines end in CR LF (edited on Windows) reads the same; a bad number is named
+  std::string crlf;
+  for (char c : small_grid().describe()) crlf += c == '\n' ? std::string("\r\n") : std::string(1, c);
+  CHECK(parse_grid(crlf, "grid.txt").describe() == small_grid().describe());
+  std::string bad_seed = small_grid().describe();
+  bad_seed.replace(bad_seed.find("seed: 2024"), 10, "seed: 20x4");
+  CHECK_THROWS_WITH(parse_grid(bad_seed, "grid.txt"), Catch::Contains("'seed' is not a number: '20x4'"));
 }
 
 TEST_CASE("An interrupted and resumed experiment writes the same results as one run straight through",

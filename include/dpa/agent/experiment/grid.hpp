@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <string_view>
@@ -64,6 +65,29 @@ inline std::uint64_t fnv1a64(std::string_view text) {
   return h;
 }
 
+// Calls visit(line, number) for each line of `text` (numbers from 1), without its line break.
+template <typename Visit>
+void for_each_line(std::string_view text, Visit&& visit) {
+  std::size_t pos = 0, number = 0;
+  while (pos < text.size()) {
+    std::size_t end = text.find('\n', pos);
+    if (end == std::string_view::npos) end = text.size();
+    std::string_view line = text.substr(pos, end - pos);
+    pos = end + 1;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    visit(line, ++number);
+  }
+}
+
+// The whole of `text` as an integer, or nullopt (empty, a sign or digit missing, anything after).
+template <typename T>
+std::optional<T> parse_integer(std::string_view text) {
+  T v{};
+  auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (text.empty() || ec != std::errc{} || ptr != text.data() + text.size()) return std::nullopt;
+  return v;
+}
+
 }  // namespace detail
 
 // The seed of one run: splitmix64 chained over (experiment seed, FNV-1a(domain), FNV-1a(strategy),
@@ -87,11 +111,9 @@ struct Shard {
   static Shard parse(std::string_view text) {
     const auto slash = text.find('/');
     auto number = [&](std::string_view part) {
-      int v = 0;
-      auto [ptr, ec] = std::from_chars(part.data(), part.data() + part.size(), v);
-      if (part.empty() || ec != std::errc{} || ptr != part.data() + part.size())
-        fail("--shard '{}': expected k/n with whole numbers, e.g. 2/8", text);
-      return v;
+      const auto v = detail::parse_integer<int>(part);
+      if (!v) fail("--shard '{}': expected k/n with whole numbers, e.g. 2/8", text);
+      return *v;
     };
     if (slash == std::string_view::npos) fail("--shard '{}': expected k/n, e.g. 2/8", text);
     Shard s{number(text.substr(0, slash)), number(text.substr(slash + 1))};
@@ -200,20 +222,14 @@ inline std::vector<std::string> differing_fields(const Grid& a, const Grid& b) {
 inline Grid parse_grid(std::string_view text, const std::string& source) {
   Grid g;
   std::map<std::string, std::string> kv;
-  std::size_t pos = 0, line_no = 0;
-  while (pos < text.size()) {
-    std::size_t end = text.find('\n', pos);
-    if (end == std::string_view::npos) end = text.size();
-    std::string_view line = text.substr(pos, end - pos);
-    pos = end + 1;
-    ++line_no;
-    if (line.empty() || line[0] == '#') continue;
+  detail::for_each_line(text, [&](std::string_view line, std::size_t line_no) {
+    if (line.empty() || line[0] == '#') return;
     const auto colon = line.find(": ");
     const auto bare = line.size() > 0 && line.back() == ':';
     if (colon == std::string_view::npos && !bare) fail("{}:{}: expected 'key: value'", source, line_no);
     const std::string key(bare && colon == std::string_view::npos ? line.substr(0, line.size() - 1) : line.substr(0, colon));
     kv[key] = bare && colon == std::string_view::npos ? std::string() : std::string(line.substr(colon + 2));
-  }
+  });
   auto get = [&](const char* key) {
     auto it = kv.find(key);
     if (it == kv.end()) fail("{}: no '{}' line", source, key);
@@ -225,22 +241,17 @@ inline Grid parse_grid(std::string_view text, const std::string& source) {
     for (std::string w; in >> w;) out.push_back(w);
     return out;
   };
-  auto integer = [&](const char* key) {
+  auto integer = [&]<typename T>(const char* key, T) {
     const auto s = get(key);
-    long long v = 0;
-    auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-    if (s.empty() || ec != std::errc{} || ptr != s.data() + s.size()) fail("{}: '{}' is not a number: '{}'", source, key, s);
-    return v;
+    const auto v = detail::parse_integer<T>(s);
+    if (!v) fail("{}: '{}' is not a number: '{}'", source, key, s);
+    return *v;
   };
   g.domains = names(get("domains"));
   g.strategies = names(get("strategies"));
-  g.trials = static_cast<int>(integer("trials"));
-  g.cycles = static_cast<int>(integer("cycles"));
-  {
-    const auto s = get("seed");
-    auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), g.seed);
-    if (s.empty() || ec != std::errc{} || ptr != s.data() + s.size()) fail("{}: 'seed' is not a number: '{}'", source, s);
-  }
+  g.trials = integer("trials", int{});
+  g.cycles = integer("cycles", int{});
+  g.seed = integer("seed", std::uint64_t{});
   g.columns = names(get("columns"));
   g.settings = get("settings");
   if (auto it = kv.find("build"); it != kv.end()) g.build = it->second;  // optional: older folders lack it

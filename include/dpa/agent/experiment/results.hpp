@@ -172,23 +172,16 @@ public:
   // Reads rows of this grid from CSV text; anything that does not fit the grid is an error naming
   // the file and line (a results file of another grid must not be mixed in silently).
   void parse_csv(std::string_view text, const std::string& source) {
-    std::size_t pos = 0, line_no = 0;
     bool header_seen = false;
-    while (pos < text.size()) {
-      std::size_t end = text.find('\n', pos);
-      if (end == std::string_view::npos) end = text.size();
-      std::string_view line = text.substr(pos, end - pos);
-      pos = end + 1;
-      ++line_no;
-      if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-      if (line.empty()) continue;
+    detail::for_each_line(text, [&](std::string_view line, std::size_t line_no) {
+      if (line.empty()) return;
       const std::string where = fmt::format("{}:{}", source, line_no);
       auto fields = detail::csv_split(line, where);
       if (!header_seen) {
         if (fields != header())
           fail("{}: the header does not match the grid's columns (expected '{}')", where, fmt::join(header(), ","));
         header_seen = true;
-        continue;
+        return;
       }
       if (fields.size() != header().size())
         fail("{}: {} fields, the header has {}", where, fields.size(), header().size());
@@ -198,19 +191,18 @@ public:
         return static_cast<int>(it - names.begin());
       };
       auto integer = [&](const std::string& s, const char* what) {
-        long long v = 0;
-        auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-        if (s.empty() || ec != std::errc{} || ptr != s.data() + s.size()) fail("{}: {} '{}' is not an integer", where, what, s);
-        return v;
+        const auto v = detail::parse_integer<int>(s);
+        if (!v) fail("{}: {} '{}' is not an integer", where, what, s);
+        return *v;
       };
       Key k{find(grid_.domains, fields[0], "domain"), find(grid_.strategies, fields[1], "strategy"),
-            static_cast<int>(integer(fields[2], "trial")), static_cast<int>(integer(fields[4], "cycle"))};
+            integer(fields[2], "trial"), integer(fields[4], "cycle")};
       if (k.trial < 0 || k.trial >= grid_.trials) fail("{}: trial {} is outside 0..{}", where, k.trial, grid_.trials - 1);
       if (k.cycle < 0 || k.cycle >= grid_.cycles) fail("{}: cycle {} is outside 0..{}", where, k.cycle, grid_.cycles - 1);
       const auto seed = std::to_string(run_seed(grid_.seed, fields[0], fields[1], k.trial));
       if (fields[3] != seed) fail("{}: seed {} is not this grid's seed {} for the run", where, fields[3], seed);
       insert(k, std::vector<std::string>(fields.begin() + 5, fields.end()), where);
-    }
+    });
     if (!header_seen) fail("{}: empty file (no header)", source);
   }
 
