@@ -182,7 +182,7 @@ const std::vector<std::string>& metric_columns() {
       "success",        "success_rate",   "replan_success_rate", "options",      "transitions",   "initiation",
       "symbols",        "actions",        "goal_symbols",        "task_plan_length", "task_plan_probability",
       "target_plan_length", "target_attempts", "targets_untranslated", "targets_unsolved", "targets_out_of_budget",
-      "targets_at_start", "time_discover", "time_collect", "time_abstraction", "time_plan", "time_check", "time_total"};
+      "targets_at_start", "searches_out_of_time", "time_discover", "time_collect", "time_abstraction", "time_plan", "time_check", "time_total"};
   return columns;
 }
 
@@ -204,6 +204,7 @@ void fill(dpa::agent::CycleRecord& rec, const CycleReport& r) {
       .set("targets_unsolved", r.targets_unsolved)
       .set("targets_out_of_budget", r.targets_out_of_budget)
       .set("targets_at_start", r.targets_at_start)
+      .set("searches_out_of_time", r.searches_out_of_time)
       .set("time_discover", r.seconds.discover)
       .set("time_collect", r.seconds.collect)
       .set("time_abstraction", r.seconds.abstraction)
@@ -220,13 +221,16 @@ std::string one_line(const CycleReport& r) {
                         r.target_attempts, r.targets_untranslated, r.targets_unsolved, r.targets_out_of_budget,
                         r.targets_at_start)
           : std::string();
+  // A search stopped by its clock makes the cycle depend on the machine: say so.
+  const std::string out_of_time =
+      r.searches_out_of_time > 0 ? fmt::format(" | {} searches stopped by the time limit", r.searches_out_of_time) : "";
   return fmt::format("cycle {:>2}: options {:>2} transitions {:>6} symbols {:>3} actions {:>4} | ω^EX {:>2}{} | ω^g {} | "
-                     "success {} ({}/{} runs, replanning {}/{}) | {:.1f}s",
+                     "success {} ({}/{} runs, replanning {}/{}) | {:.1f}s{}",
                      r.cycle + 1, r.options, r.transitions, r.symbols, r.actions, r.exploration_plan.size(), no_exploration,
                      r.task_plan_found ? fmt::format("{:>2} options{}", r.task_plan.size(), r.goal_translated ? "*" : " ")
                                        : (r.goal_symbols ? "no plan    " : "no goal    "),
                      r.success() ? "yes" : "no ", r.check_successes, r.check_runs, r.replan_successes, r.replan_runs,
-                     r.seconds.total);
+                     r.seconds.total, out_of_time);
 }
 
 // ---------------------------------------------------------------------------------------------

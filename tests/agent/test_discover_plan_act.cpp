@@ -121,9 +121,34 @@ TEST_CASE("Target attempts that give no exploration plan are counted by cause", 
     CHECK(r.exploration_plan.empty());
     CHECK(r.targets_unsolved + r.targets_at_start == r.target_attempts);  // every symbol set translates here
     CHECK(r.targets_out_of_budget == r.targets_unsolved);  // A* stopped by the budget, not by an empty frontier
+    CHECK(r.searches_out_of_time == 0);                     // ... by its expansion count, not its time
     unsolved += r.targets_unsolved;
   }
   CHECK(unsolved > 0);
+}
+
+TEST_CASE("Searches stopped by a time limit are counted: such a cycle may differ on another machine", "[dpa]") {
+  // No time at all, expansions unbounded: a search that has to expand anything stops at its clock.
+  auto config = small_config();
+  config.target_budget = {std::size_t(-1), 0.0};
+  config.task_budget = {std::size_t(-1), 0.0};
+  Loop<dpa::agent::DistanceGoalBabbling> loop(SwitchCorridor{}, KnnAbstraction{}, dpa::planning::DeterminizedAStar{},
+                                              dpa::agent::DistanceGoalBabbling{}, config, knn1());
+  dpa::Rng rng(17);
+  int timed_out = 0;
+  for (const auto& r : loop.run(4, rng)) {
+    INFO("cycle " << r.cycle + 1);
+    if (!r.model_built) continue;
+    CHECK(r.targets_out_of_budget == r.targets_unsolved);
+    CHECK(r.searches_out_of_time >= r.targets_unsolved);  // each unsolved target, plus the task's search
+    timed_out += r.searches_out_of_time;
+  }
+  CHECK(timed_out > 0);
+  // The defaults make the expansion count bind, so these cycles are the same on any machine.
+  Loop<dpa::agent::DistanceGoalBabbling> plain(SwitchCorridor{}, KnnAbstraction{}, dpa::planning::DeterminizedAStar{},
+                                               dpa::agent::DistanceGoalBabbling{}, small_config(), knn1());
+  dpa::Rng rng2(17);
+  for (const auto& r : plain.run(4, rng2)) CHECK(r.searches_out_of_time == 0);
 }
 
 TEST_CASE("Without goal symbols from the model, the goal states reached are translated; exploration is unchanged",

@@ -153,6 +153,7 @@ TEST_CASE("An unsolvable task returns no plan within the budget", "[planning][se
     auto planner = pl::DeterminizedAStar::fast();
     CHECK_FALSE(planner.solve(task, {500, 10.0}));
     CHECK(planner.last_stats().budget_exhausted);
+    CHECK_FALSE(planner.last_stats().out_of_time);  // the count bound: any machine stops here
     CHECK(planner.last_stats().expanded == 500);
   }
   SECTION("the time budget stops the search") {
@@ -162,6 +163,7 @@ TEST_CASE("An unsolvable task returns no plan within the budget", "[planning][se
     CHECK_FALSE(planner.solve(task, {std::size_t(-1), 0.05}));
     double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     CHECK(planner.last_stats().budget_exhausted);
+    CHECK(planner.last_stats().out_of_time);
     CHECK(seconds < 1.0);
   }
   SECTION("with enough budget the whole space is searched and the answer is a proof") {
@@ -169,6 +171,8 @@ TEST_CASE("An unsolvable task returns no plan within the budget", "[planning][se
     auto planner = pl::DeterminizedAStar::optimal();
     CHECK_FALSE(planner.solve(task, {}));
     CHECK(planner.last_stats().exhausted_space);
+    CHECK_FALSE(planner.last_stats().budget_exhausted);
+    CHECK_FALSE(planner.last_stats().out_of_time);
     CHECK(planner.last_stats().expanded == 256);
   }
   SECTION("a goal the relaxation cannot reach is refused without search") {

@@ -39,8 +39,14 @@ struct DiscoverPlanActConfig {
   options::CollectConfig collect{};      // dpa_eps = 4; dpa_steps per domain (150 = domain 3)
   // Planner calls per cycle for ω^EX: the first target plus the published driver's 20 retries.
   int target_attempts = 21;
-  planning::SearchBudget target_budget{200'000, 2.0};
-  planning::SearchBudget task_budget{500'000, 10.0};
+  // Search budgets (ω^EX and replanning; ω^g). The expansion counts are the limits that bind, so a
+  // seed gives the same cycles on any machine; the times only guard against a runaway search
+  // (CycleReport::searches_out_of_time counts the searches they stopped). On a domain-5 model of
+  // 5,229 actions A* expands about 5,000 states a second and the largest two-fact target search
+  // takes 5,583 expansions; the former limit of 2 s (and 200,000 expansions) bound at about 10,000
+  // expansions there, fewer on a loaded machine.
+  planning::SearchBudget target_budget{20'000, 60.0};
+  planning::SearchBudget task_budget{50'000, 120.0};
   // The score: ω^g executed open-loop `check_runs` times from a plain reset (the driver: any of 20).
   int check_runs = 20;
   // Closed-loop check: execute ω^g, and replan from the observed symbols whenever the next option
@@ -91,6 +97,9 @@ struct CycleReport {
   // Of the unsolved: the search stopped at its budget (the target may be reachable in the model),
   // as far as the planner tells (planning::DeterminizedAStar::last_stats); the rest are unreachable.
   int targets_out_of_budget = 0;
+  // Searches of this cycle (targets, task, goal states, replanning) stopped by a budget's time
+  // limit rather than its expansion count: nonzero means the cycle may differ on another machine.
+  int searches_out_of_time = 0;
   std::optional<State> target{};
   std::vector<int> target_symbols;
   double target_score = 0;
@@ -178,6 +187,7 @@ public:
     detail::Stopwatch total;
     CycleReport r;
     r.cycle = cycle_++;
+    searches_out_of_time_ = 0;
     // 1. discover options after ω^EX.
     {
       detail::Stopwatch w;
@@ -253,6 +263,7 @@ public:
     }
     r.exploration_plan = plan_;
     r.exploration_plan_names = names_of(plan_);
+    r.searches_out_of_time = searches_out_of_time_;
     r.seconds.total = total.seconds();
     return r;
   }
@@ -299,6 +310,30 @@ public:
   }
 
 private:
+  // Every planner call goes through these two, which count the searches the time limit stopped.
+  std::optional<planning::Plan> solve(const planning::Task& task, const planning::SearchBudget& budget) {
+    auto plan = planner_.solve(task, budget);
+    note_search();
+    return plan;
+  }
+  std::optional<planning::Plan> solve_from(const planning::Task& task, const planning::StateBits& start,
+                                           const planning::SearchBudget& budget) {
+    std::optional<planning::Plan> plan;
+    if constexpr (requires { planner_.solve_from(task, start, budget); }) {
+      plan = planner_.solve_from(task, start, budget);
+    } else {
+      planning::Task copy = task;
+      copy.init = start;
+      plan = planner_.solve(copy, budget);
+    }
+    note_search();
+    return plan;
+  }
+  void note_search() {
+    if constexpr (requires { planner_.last_stats().out_of_time; })
+      searches_out_of_time_ += planner_.last_stats().out_of_time;
+  }
+
   // The options of a plan, through the model (the task's actions are the domain's, in order).
   static std::vector<OptionId> options_of(const Model& m, const planning::Plan& plan) {
     std::vector<OptionId> out;
@@ -322,7 +357,7 @@ private:
       }
       auto problem = m.problem(m.start_symbols(), t->symbols, "im_goal");
       const auto task = planning::compile(*domain_, problem);
-      auto plan = planner_.solve(task, config_.target_budget);
+      auto plan = solve(task, config_.target_budget);
       // An empty plan means the target already holds at the start: no exploration gained, try again.
       if (!plan || plan->empty()) {
         ++(plan ? r.targets_at_start : r.targets_unsolved);
@@ -351,7 +386,7 @@ private:
       if (config_.narrow_model_goal) goal = narrow_goal(std::move(goal), transitions_, m);
       task_problem_ = m.problem(m.start_symbols(), goal, "task_goal");
       task_ = planning::compile(*domain_, *task_problem_);
-      plan = planner_.solve(*task_, config_.task_budget);
+      plan = solve(*task_, config_.task_budget);
     } else {
       plan = plan_to_goal_states(m, r, rng);
     }
@@ -387,7 +422,7 @@ private:
       const auto symbols = exclude_non_goals(t->symbols, transitions_.next_state(row), m, others);
       task_problem_ = m.problem(m.start_symbols(), symbols, "task_goal");
       task_ = planning::compile(*domain_, *task_problem_);
-      auto plan = planner_.solve(*task_, config_.task_budget);
+      auto plan = solve(*task_, config_.task_budget);
       if (plan && !plan->empty()) return plan;
     }
     return std::nullopt;
@@ -437,14 +472,7 @@ private:
     auto replan = [&](const planning::StateBits& observed) -> bool {
       if (replans >= config_.max_replans) return false;
       ++replans;
-      std::optional<planning::Plan> again;
-      if constexpr (requires { planner_.solve_from(*task_, observed, config_.target_budget); }) {
-        again = planner_.solve_from(*task_, observed, config_.target_budget);
-      } else {
-        planning::Task copy = *task_;
-        copy.init = observed;
-        again = planner_.solve(copy, config_.target_budget);
-      }
+      const auto again = solve_from(*task_, observed, config_.target_budget);
       if (!again || again->empty()) return false;
       plan = again->actions;
       k = 0;
@@ -483,6 +511,7 @@ private:
   std::vector<OptionId> task_plan_;  // ω^g of the last cycle
   std::int64_t episodes_ = 0;
   int cycle_ = 0;
+  int searches_out_of_time_ = 0;  // in the current cycle
 };
 
 }  // namespace dpa::agent

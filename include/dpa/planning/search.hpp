@@ -20,6 +20,10 @@
 
 namespace dpa::planning {
 
+// Where a search stops without a plan. The expansion count gives the same answer on every machine;
+// the time limit does not (how far a search gets in a second depends on the machine and its load),
+// so a caller that needs reproducible results makes max_expansions the limit that binds and keeps
+// max_seconds as a guard against a runaway search (SearchStats::out_of_time says when it bound).
 struct SearchBudget {
   std::size_t max_expansions = 1'000'000;
   double max_seconds = 10.0;
@@ -50,6 +54,7 @@ struct SearchStats {
   std::size_t reopened = 0;
   double seconds = 0;
   bool budget_exhausted = false;  // stopped by the budget: the task may still be solvable
+  bool out_of_time = false;       // ... by its time limit: another machine may have answered otherwise
   bool exhausted_space = false;   // every reachable state was searched: no plan exists
 };
 
@@ -157,6 +162,7 @@ public:
       if ((stats_.expanded & 63U) == 0 &&
           std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count() > budget.max_seconds) {
         stats_.budget_exhausted = true;
+        stats_.out_of_time = true;
         return finish(std::nullopt);
       }
       store.nodes[top.node].closed = true;
