@@ -143,6 +143,12 @@ inline std::vector<Run> runs_of(const Grid& grid, Shard shard = {}) {
 
 namespace detail {
 
+// The position of `name` in `names` (a grid's domains, strategies or columns), or -1.
+inline int position_of(const std::vector<std::string>& names, std::string_view name) {
+  const auto it = std::find(names.begin(), names.end(), name);
+  return it == names.end() ? -1 : static_cast<int>(it - names.begin());
+}
+
 inline std::string join_names(const std::vector<std::string>& names) {
   std::string out;
   for (const auto& n : names) out += (out.empty() ? "" : " ") + n;

@@ -97,9 +97,9 @@ public:
 
 private:
   CycleRecord& set_text(std::string_view column, std::string text) {
-    auto it = std::find(columns_->begin(), columns_->end(), column);
-    if (it == columns_->end()) fail("CycleRecord: no column '{}' in the grid", column);
-    values_[static_cast<std::size_t>(it - columns_->begin())] = std::move(text);
+    const int i = detail::position_of(*columns_, column);
+    if (i < 0) fail("CycleRecord: no column '{}' in the grid", column);
+    values_[static_cast<std::size_t>(i)] = std::move(text);
     return *this;
   }
 
@@ -186,9 +186,9 @@ public:
       if (fields.size() != header().size())
         fail("{}: {} fields, the header has {}", where, fields.size(), header().size());
       auto find = [&](const std::vector<std::string>& names, const std::string& name, const char* what) {
-        auto it = std::find(names.begin(), names.end(), name);
-        if (it == names.end()) fail("{}: {} '{}' is not in the grid", where, what, name);
-        return static_cast<int>(it - names.begin());
+        const int i = detail::position_of(names, name);
+        if (i < 0) fail("{}: {} '{}' is not in the grid", where, what, name);
+        return i;
       };
       auto integer = [&](const std::string& s, const char* what) {
         const auto v = detail::parse_integer<int>(s);
@@ -208,9 +208,9 @@ public:
 
   // The value of a column for one row, as a number (throws naming the row if it is not one).
   double number(const Key& key, std::string_view column) const {
-    auto it = std::find(grid_.columns.begin(), grid_.columns.end(), column);
-    if (it == grid_.columns.end()) fail("Results: no column '{}'", column);
-    const auto& text = rows_.at(key)[static_cast<std::size_t>(it - grid_.columns.begin())];
+    const int i = detail::position_of(grid_.columns, column);
+    if (i < 0) fail("Results: no column '{}'", column);
+    const auto& text = rows_.at(key)[static_cast<std::size_t>(i)];
     double v = 0;
     auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
     if (text.empty() || ec != std::errc{} || ptr != text.data() + text.size())

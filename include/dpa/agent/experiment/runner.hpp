@@ -156,12 +156,9 @@ RunnerSummary run_grid(const Grid& grid, Trial&& trial, const RunnerConfig& conf
   RunnerSummary summary;
   summary.results = results_path;
   summary.rows_total = static_cast<long long>(runs.size()) * grid.cycles;
-  auto index_of = [](const std::vector<std::string>& names, const std::string& n) {
-    return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin());
-  };
   std::vector<Run> todo;
   for (auto& r : runs) {
-    const int d = index_of(grid.domains, r.domain), s = index_of(grid.strategies, r.strategy);
+    const int d = detail::position_of(grid.domains, r.domain), s = detail::position_of(grid.strategies, r.strategy);
     int present = 0;
     for (int c = 0; c < grid.cycles; ++c) present += results.contains({d, s, r.trial, c});
     summary.rows_resumed += present;
@@ -185,7 +182,8 @@ RunnerSummary run_grid(const Grid& grid, Trial&& trial, const RunnerConfig& conf
       const std::size_t i = next++;
       if (i >= todo.size()) return;
       const Run& run = todo[i];
-      const int d = index_of(grid.domains, run.domain), s = index_of(grid.strategies, run.strategy);
+      const int d = detail::position_of(grid.domains, run.domain);
+      const int s = detail::position_of(grid.strategies, run.strategy);
       int reported = 0;
       CycleSink sink(
           [&](int cycle, const CycleRecord& record) {

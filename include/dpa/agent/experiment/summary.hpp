@@ -104,23 +104,17 @@ inline std::vector<PairedCell> compare_paired(const Results& a, const Results& b
   const auto& gb = b.grid();
   for (const auto* g : {&ga, &gb}) {
     for (const auto& column : alike)
-      if (std::find(g->columns.begin(), g->columns.end(), column) == g->columns.end())
-        fail("compare: column '{}' is not in both experiments", column);
-    if (std::find(g->columns.begin(), g->columns.end(), metric) == g->columns.end())
-      fail("compare: column '{}' is not in both experiments", metric);
+      if (detail::position_of(g->columns, column) < 0) fail("compare: column '{}' is not in both experiments", column);
+    if (detail::position_of(g->columns, metric) < 0) fail("compare: column '{}' is not in both experiments", metric);
   }
-  auto index_in = [](const std::vector<std::string>& names, const std::string& name) {
-    const auto it = std::find(names.begin(), names.end(), name);
-    return it == names.end() ? -1 : static_cast<int>(it - names.begin());
-  };
   auto text = [](const Results& r, const Results::Key& k, const std::string& column) {
-    const auto& cols = r.grid().columns;
-    return r.rows().at(k)[static_cast<std::size_t>(std::find(cols.begin(), cols.end(), column) - cols.begin())];
+    return r.rows().at(k)[static_cast<std::size_t>(detail::position_of(r.grid().columns, column))];
   };
   std::vector<PairedCell> out;
   for (std::size_t d = 0; d < ga.domains.size(); ++d)
     for (std::size_t s = 0; s < ga.strategies.size(); ++s) {
-      const int db = index_in(gb.domains, ga.domains[d]), sb = index_in(gb.strategies, ga.strategies[s]);
+      const int db = detail::position_of(gb.domains, ga.domains[d]);
+      const int sb = detail::position_of(gb.strategies, ga.strategies[s]);
       if (db < 0 || sb < 0) continue;
       PairedCell cell;
       cell.domain = ga.domains[d];
