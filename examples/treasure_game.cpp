@@ -179,10 +179,12 @@ void write_text(const fs::path& path, const std::string& text) { dpa::csv::detai
 // The metrics of one cycle, in the results CSV's column order.
 const std::vector<std::string>& metric_columns() {
   static const std::vector<std::string> columns{
-      "success",        "success_rate",   "replan_success_rate", "options",      "transitions",   "initiation",
-      "symbols",        "actions",        "goal_symbols",        "task_plan_length", "task_plan_probability",
-      "target_plan_length", "target_attempts", "targets_untranslated", "targets_unsolved", "targets_out_of_budget",
-      "targets_at_start", "searches_out_of_time", "time_discover", "time_collect", "time_abstraction", "time_plan", "time_check", "time_total"};
+      "success", "success_rate", "replan_success_rate",                                   // the score
+      "options", "transitions", "initiation", "symbols", "actions",                      // what was learnt
+      "goal_symbols", "task_plan_length", "task_plan_probability",                       // the task
+      "target_plan_length", "target_attempts", "targets_untranslated", "targets_unsolved",  // exploration
+      "targets_out_of_budget", "targets_at_start", "searches_out_of_time",
+      "time_discover", "time_collect", "time_abstraction", "time_plan", "time_check", "time_total"};
   return columns;
 }
 
