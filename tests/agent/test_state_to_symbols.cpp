@@ -207,6 +207,25 @@ struct WithoutActions {
   std::vector<dpa::abstraction::GroundedAction> none;
 };
 
+// A model reduced to what producible_symbols reads: six symbols, symbol 0 true at the start.
+struct ActionsOnly {
+  std::vector<dpa::abstraction::GroundedAction> list;
+  std::size_t symbol_count() const { return 6; }
+  std::vector<int> start_symbols() const { return {0}; }
+  const std::vector<dpa::abstraction::GroundedAction>& actions() const { return list; }
+};
+
+dpa::abstraction::GroundedAction action(std::vector<int> precondition, std::vector<int> add, int outcome = 0) {
+  dpa::abstraction::GroundedAction a;
+  a.precondition = std::move(precondition);
+  dpa::abstraction::GroundedOutcome o;
+  o.outcome = outcome;
+  o.probability = 1;
+  o.add = std::move(add);
+  a.outcomes.push_back(o);
+  return a;
+}
+
 }  // namespace
 
 TEST_CASE("With producible_only, targets translate only into symbols the model can make true", "[state_to_symbols]") {
@@ -221,10 +240,16 @@ TEST_CASE("With producible_only, targets translate only into symbols the model c
     for (const auto& a : w.model.actions())
       for (const auto& o : a.outcomes) added = added || std::count(o.add.begin(), o.add.end(), int(id)) > 0;
     const bool start = std::count(w.model.start_symbols().begin(), w.model.start_symbols().end(), int(id)) > 0;
-    CHECK(bool(flags[id]) == (added || start));
+    CHECK(bool(flags[id]) == (added || start));  // in the corridor every action can be reached
     produced += added && !start;
   }
   CHECK(produced > 0);  // the corridor's moves and the switch make symbols beyond the start
+
+  // Reached from the start, not merely added: 2 needs 1, which the first action listed needs to
+  // come after (so one pass is not enough); 4 is added only after 3, which nothing adds; 5 only by
+  // a failure outcome (a failed state is no goal).
+  ActionsOnly chain{{action({1}, {2}), action({0}, {1}), action({3}, {4}), action({0}, {5}, -1)}};
+  CHECK(dpa::agent::producible_symbols(chain) == std::vector<char>{1, 1, 1, 0, 0, 0});
 
   Translator open({}, knn1()), producible({.producible_only = true}, knn1());
   const auto visited = dpa::agent::detail::visited_states(w.td);

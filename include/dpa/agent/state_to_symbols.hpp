@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -48,8 +49,8 @@ struct StateToSymbolsConfig {
   // symbol that fits the target at all, search again without those factors (the goal then leaves
   // them free). Off = the paper's procedure to the letter: such a target gets no goal.
   bool drop_unmatched_factors = true;
-  // Candidates only among the symbols the model can make true: the start symbols and those some
-  // grounded action's outcome adds (producible_symbols). Off = every symbol of the vocabulary, the
+  // Candidates only among the symbols the model can make true from its start (producible_symbols:
+  // the delete-free relaxation, so no reachable symbol is ever left out). Off = every symbol of the vocabulary, the
   // paper's procedure. A symbol learned from a partition too rare to have an action (one toggle of
   // a lever in the data: 1 start state against 9,999 negatives, no precondition scores) is no target
   // a plan can reach; with it in the conjunction every attempt of a cycle can fail, and distance
@@ -141,14 +142,31 @@ std::vector<int> exclude_non_goals(std::vector<int> symbols, const Eigen::Matrix
   return symbols;
 }
 
-// One flag per symbol id: the start symbols, and every symbol some outcome of a grounded action adds.
+// One flag per symbol id: the symbols the model can make true from its start symbols, ignoring
+// deletes: the start symbols, then every symbol that a (non-failure) outcome adds of an action whose
+// precondition symbols are all flagged, until nothing changes. This over-approximates reachability,
+// so it never drops a symbol a plan could reach. Every symbol some action adds is not enough: on a
+// domain-5 model (distance babbling, seed 1375471024967358535, cycle 4; 2,732 actions) 39 of the 42
+// symbols are added by some action, only 34 are reachable (here the relaxation is exact), and all
+// 21 targets of that cycle had no plan.
 template <typename Model>
 std::vector<char> producible_symbols(const Model& model) {
   std::vector<char> out(model.symbol_count(), 0);
   for (int id : model.start_symbols()) out[static_cast<std::size_t>(id)] = 1;
-  for (const auto& action : model.actions())
-    for (const auto& outcome : action.outcomes)
-      for (int id : outcome.add) out[static_cast<std::size_t>(id)] = 1;
+  const auto& actions = model.actions();
+  std::vector<char> fired(actions.size(), 0);
+  for (bool grew = true; grew;) {
+    grew = false;
+    for (std::size_t a = 0; a < actions.size(); ++a) {
+      if (fired[a]) continue;
+      const auto& pre = actions[a].precondition;
+      if (!std::all_of(pre.begin(), pre.end(), [&](int id) { return out[static_cast<std::size_t>(id)] != 0; })) continue;
+      fired[a] = 1;
+      for (const auto& outcome : actions[a].outcomes)
+        if (!outcome.failure())
+          for (int id : outcome.add) grew |= !std::exchange(out[static_cast<std::size_t>(id)], char{1});
+    }
+  }
   return out;
 }
 
