@@ -146,9 +146,10 @@ std::vector<int> exclude_non_goals(std::vector<int> symbols, const Eigen::Matrix
 // deletes: the start symbols, then every symbol that a (non-failure) outcome adds of an action whose
 // precondition symbols are all flagged, until nothing changes. This over-approximates reachability,
 // so it never drops a symbol a plan could reach. Every symbol some action adds is not enough: on a
-// domain-5 model (distance babbling, seed 1375471024967358535, cycle 4; 2,732 actions) 39 of the 42
-// symbols are added by some action, only 34 are reachable (here the relaxation is exact); choosing
-// among the 39, all 21 targets of that cycle had no plan; among the 34 the cycle has a 10-option ω^EX.
+// domain-5 model (distance babbling, seed 1375471024967358535, cycle 4; 2,732 actions) 38 of the 41
+// symbols are start symbols or added by some action, only 33 are reachable (here the relaxation is
+// exact); choosing among the 38, all 21 targets of that cycle had no plan; among the 33 the cycle has
+// a 10-option ω^EX.
 template <typename Model>
 std::vector<char> producible_symbols(const Model& model) {
   std::vector<char> out(model.symbol_count(), 0);
