@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <numeric>
 #include <optional>
 #include <string>
 #include <unistd.h>
@@ -38,6 +39,7 @@
 namespace fs = std::filesystem;
 namespace tg = dpa::envs::treasure_game;
 using dpa::agent::CycleReport;
+using dpa::agent::PlanFailure;
 using Game = dpa::envs::TreasureGame;
 using Planner = dpa::planning::DeterminizedAStar;
 using TgAbstraction = dpa::Abstraction;
@@ -184,6 +186,7 @@ const std::vector<std::string>& metric_columns() {
       "goal_symbols", "task_plan_length", "task_plan_probability",                       // the task
       "target_plan_length", "target_attempts", "targets_untranslated", "targets_unsolved",  // exploration
       "targets_out_of_budget", "targets_at_start", "searches_out_of_time",
+      "check_not_initiable", "check_goal_symbols_unmet", "check_goal_not_implied",        // why check runs failed
       "time_discover", "time_collect", "time_abstraction", "time_plan", "time_check", "time_total"};
   return columns;
 }
@@ -207,6 +210,9 @@ void fill(dpa::agent::CycleRecord& rec, const CycleReport& r) {
       .set("targets_out_of_budget", r.targets_out_of_budget)
       .set("targets_at_start", r.targets_at_start)
       .set("searches_out_of_time", r.searches_out_of_time)
+      .set("check_not_initiable", r.check_failures(PlanFailure::not_initiable))
+      .set("check_goal_symbols_unmet", r.check_failures(PlanFailure::goal_symbols_unmet))
+      .set("check_goal_not_implied", r.check_failures(PlanFailure::goal_not_implied))
       .set("time_discover", r.seconds.discover)
       .set("time_collect", r.seconds.collect)
       .set("time_abstraction", r.seconds.abstraction)
@@ -226,13 +232,18 @@ std::string one_line(const CycleReport& r) {
   // A search stopped by its clock makes the cycle depend on the machine: say so.
   const std::string out_of_time =
       r.searches_out_of_time > 0 ? fmt::format(" | {} searches stopped by the time limit", r.searches_out_of_time) : "";
+  // Failed open-loop runs by how they parted from the model (PlanTrace::failure), the kinds that occurred.
+  std::vector<std::string> kinds;
+  for (auto f : {PlanFailure::not_initiable, PlanFailure::goal_symbols_unmet, PlanFailure::goal_not_implied})
+    if (const int n = r.check_failures(f)) kinds.push_back(fmt::format("{} {}", n, dpa::agent::failure_name(f)));
+  const std::string failures = kinds.empty() ? "" : fmt::format(" | failed: {}", fmt::join(kinds, ", "));
   return fmt::format("cycle {:>2}: options {:>2} transitions {:>6} symbols {:>3} actions {:>4} | ω^EX {:>2}{} | ω^g {} | "
-                     "success {} ({}/{} runs, replanning {}/{}) | {:.1f}s{}",
+                     "success {} ({}/{} runs, replanning {}/{}){} | {:.1f}s{}",
                      r.cycle + 1, r.options, r.transitions, r.symbols, r.actions, r.exploration_plan.size(), no_exploration,
                      r.task_plan_found ? fmt::format("{:>2} options{}", r.task_plan.size(), r.goal_translated ? "*" : " ")
                                        : (r.goal_symbols ? "no plan    " : "no goal    "),
                      r.success() ? "yes" : "no ", r.check_successes, r.check_runs, r.replan_successes, r.replan_runs,
-                     r.seconds.total, out_of_time);
+                     failures, r.seconds.total, out_of_time);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -267,6 +278,27 @@ void draw_symbols(const Model& m, const tg::Map& map, const dpa::TransitionData&
   }
 }
 
+// Each open-loop check run of ω^g in one line, then the first failed run option by option.
+template <typename Model, typename Loop>
+std::string trace_text(const CycleReport& r, const Model& m, const Loop& loop) {
+  std::vector<dpa::OptionId> all(loop.options().size());
+  std::iota(all.begin(), all.end(), dpa::OptionId{0});
+  const auto option_names = loop.names_of(all);
+  std::string out = fmt::format("The task plan (ω^g, {} options) run open-loop {} times from a reset.\n\n",
+                                r.task_plan.size(), r.check_traces.size());
+  const dpa::agent::PlanTrace* first_failed = nullptr;
+  for (std::size_t k = 0; k < r.check_traces.size(); ++k) {
+    const auto& t = r.check_traces[k];
+    const int at = t.first_divergence();
+    out += fmt::format("run {:>2}: {}{}\n", k + 1, dpa::agent::failure_name(t.failure()),
+                       at < 0 ? std::string() : fmt::format(" (first parted from the model at option {})", at + 1));
+    if (!t.goal_reached && !first_failed) first_failed = &t;
+  }
+  if (first_failed)
+    out += "\nThe first failed run:\n" + dpa::agent::format_trace(*first_failed, m, option_names);
+  return out;
+}
+
 int run_command(const RunArgs& args) {
   const std::string strategy = strategy_name(args.strategy);
   check_protocol(args.protocol, args.cycles);
@@ -297,6 +329,7 @@ int run_command(const RunArgs& args) {
       plans += r.exploration_plan.empty() ? "none" : dpa::agent::format_plan(r.exploration_plan_names);
       if (!r.model_error.empty()) plans += "\n\nno model: " + r.model_error;
       write_text(dir / "plans.txt", plans + "\n");
+      if (!r.check_traces.empty() && loop.model()) write_text(dir / "task_plan_trace.txt", trace_text(r, *loop.model(), loop));
       cycles_csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{:.3f}\n", r.cycle + 1, r.options, r.transitions,
                                 r.initiation, r.symbols, r.actions, r.success() ? 1 : 0, r.success_rate(),
                                 r.replan_success_rate(), r.task_plan_found ? static_cast<long long>(r.task_plan.size()) : -1LL,

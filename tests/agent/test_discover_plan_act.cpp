@@ -87,6 +87,20 @@ TEST_CASE("The loop learns the switch corridor: options and data only grow, late
   CHECK(last.success_rate() == 1.0);  // the world is deterministic
   CHECK(last.replan_success_rate() == 1.0);
   CHECK(last.task_plan_probability > 0.5);
+  // every check run is traced, and each went as the model said
+  REQUIRE(last.check_traces.size() == static_cast<std::size_t>(last.check_runs));
+  for (const auto& t : last.check_traces) {
+    CHECK(t.failure() == dpa::agent::PlanFailure::none);
+    CHECK(t.first_divergence() == -1);
+    CHECK(t.steps.size() == last.task_plan.size());
+  }
+  // a cycle whose runs failed accounts for each of them
+  for (const auto& r : reports) {
+    using dpa::agent::PlanFailure;
+    CHECK(r.check_failures(PlanFailure::not_initiable) + r.check_failures(PlanFailure::goal_symbols_unmet) +
+              r.check_failures(PlanFailure::goal_not_implied) ==
+          r.check_runs - r.check_successes);
+  }
   // the plan goes through the switch: press, then walk right
   const auto plan = dpa::agent::format_plan(last.task_plan_names);
   CHECK_THAT(plan, Catch::Contains("(press,{})"));

@@ -18,6 +18,7 @@
 
 #include "dpa/abstraction/abstraction.hpp"
 #include "dpa/agent/goal_selector.hpp"
+#include "dpa/agent/plan_trace.hpp"
 #include "dpa/agent/state_to_symbols.hpp"
 #include "dpa/core/concepts.hpp"
 #include "dpa/core/dataset.hpp"
@@ -113,11 +114,17 @@ struct CycleReport {
   bool task_plan_found = false;
   double task_plan_probability = 0;  // in the model, exact
   int check_runs = 0, check_successes = 0;
+  std::vector<PlanTrace> check_traces;  // one per open-loop check run: where ω^g parted from the model
   int replan_runs = 0, replan_successes = 0;
   double mean_replans = 0;
   bool success() const { return check_successes > 0; }  // the published driver's score
   double success_rate() const { return check_runs ? double(check_successes) / check_runs : 0.0; }
   double replan_success_rate() const { return replan_runs ? double(replan_successes) / replan_runs : 0.0; }
+  // The check runs that failed in the way `f` says (PlanTrace::failure).
+  int check_failures(PlanFailure f) const {
+    return static_cast<int>(std::count_if(check_traces.begin(), check_traces.end(),
+                                          [f](const PlanTrace& t) { return t.failure() == f; }));
+  }
   struct Seconds {
     double discover = 0, collect = 0, abstraction = 0, target = 0, task = 0, check = 0, total = 0;
   } seconds;
@@ -379,12 +386,14 @@ private:
     task_plan_.clear();
     task_.reset();
     task_plan_bits_.reset();
+    task_goal_symbols_.clear();
     std::optional<planning::Plan> plan;
     if (m.goal_symbols()) {
       r.goal_symbols = true;
       auto goal = *m.goal_symbols();
       if (config_.narrow_model_goal) goal = narrow_goal(std::move(goal), transitions_, m);
       task_problem_ = m.problem(m.start_symbols(), goal, "task_goal");
+      task_goal_symbols_ = goal;
       task_ = planning::compile(*domain_, *task_problem_);
       plan = solve(*task_, config_.task_budget);
     } else {
@@ -421,6 +430,7 @@ private:
       r.goal_translated = true;
       const auto symbols = exclude_non_goals(t->symbols, transitions_.next_state(row), m, others);
       task_problem_ = m.problem(m.start_symbols(), symbols, "task_goal");
+      task_goal_symbols_ = symbols;
       task_ = planning::compile(*domain_, *task_problem_);
       auto plan = solve(*task_, config_.task_budget);
       if (plan && !plan->empty()) return plan;
@@ -428,13 +438,16 @@ private:
     return std::nullopt;
   }
 
-  // Any-of-N and fraction of N open-loop runs from a plain reset; then the closed-loop executor.
+  // Any-of-N and fraction of N open-loop runs from a plain reset, each traced; then the
+  // closed-loop executor.
   void check(const Model& m, CycleReport& r, Rng& rng) {
     if (!task_plan_bits_) return;
     for (int run = 0; run < config_.check_runs; ++run) {
       env_.reset(rng);
       ++r.check_runs;
-      r.check_successes += options::execute_plan(env_, options_, task_plan_, rng, config_.collect.max_steps).goal_reached;
+      r.check_traces.push_back(
+          trace_plan(env_, options_, m, task_plan_bits_->actions, task_goal_symbols_, rng, config_.collect.max_steps));
+      r.check_successes += r.check_traces.back().goal_reached;
     }
     int replans = 0;
     for (int run = 0; run < config_.replan_runs; ++run) {
@@ -507,6 +520,7 @@ private:
   std::optional<ppddl::Problem> target_problem_, task_problem_;
   std::optional<planning::Task> task_;
   std::optional<planning::Plan> task_plan_bits_;
+  std::vector<int> task_goal_symbols_;  // the goal of task_problem_
   std::vector<OptionId> plan_;       // ω^EX for the next cycle
   std::vector<OptionId> task_plan_;  // ω^g of the last cycle
   std::int64_t episodes_ = 0;

@@ -148,6 +148,11 @@ void check_primitive_count(const Env& env) {
     fail("options: the environment has {} primitives; at most 64 are supported", env.primitive_count());
 }
 
+// execute_plan's default before_option: nothing.
+struct NoHook {
+  void operator()(std::size_t, bool) const {}
+};
+
 }  // namespace detail
 
 struct OptionResult {
@@ -213,13 +218,17 @@ struct PlanResult {
 
 // Executes a plan open-loop: each option from wherever the previous one left; an option that cannot
 // run is skipped (discover-plan-act.md §4.3). With stop_at_goal the plan ends once the goal holds.
-template <Environment Env>
+// before_option(k, can_start) is called before option k runs or is skipped, with the environment in
+// the state the option meets (agent::trace_plan records it there); it must not change the environment.
+template <Environment Env, typename BeforeOption = detail::NoHook>
 PlanResult execute_plan(Env& env, const OptionSet& options, const std::vector<OptionId>& plan, Rng& rng,
-                        int max_steps = default_max_steps, bool stop_at_goal = true) {
+                        int max_steps = default_max_steps, bool stop_at_goal = true, BeforeOption&& before_option = {}) {
   PlanResult result;
   for (std::size_t k = 0; k < plan.size(); ++k) {
     const Option& o = options.at(plan[k]);
-    if (!can_execute(env, o)) { ++result.skipped; continue; }
+    const bool can_start = can_execute(env, o);
+    before_option(k, can_start);
+    if (!can_start) { ++result.skipped; continue; }
     Scalar reward = 0;
     result.primitive_steps += run(env, o, rng, max_steps, &reward, nullptr);
     result.reward += reward;
