@@ -289,9 +289,10 @@ std::string trace_text(const CycleReport& r, const Model& m, const Loop& loop) {
   const dpa::agent::PlanTrace* first_failed = nullptr;
   for (std::size_t k = 0; k < r.check_traces.size(); ++k) {
     const auto& t = r.check_traces[k];
-    const int at = t.first_divergence();
-    out += fmt::format("run {:>2}: {}{}\n", k + 1, dpa::agent::failure_name(t.failure()),
-                       at < 0 ? std::string() : fmt::format(" (first parted from the model at option {})", at + 1));
+    const int at = t.first_divergence(), skipped = t.first_skipped();
+    out += fmt::format("run {:>2}: {}{}{}\n", k + 1, dpa::agent::failure_name(t.failure()),
+                       at < 0 ? std::string() : fmt::format("; first parted from the model at option {}", at + 1),
+                       skipped < 0 ? std::string() : fmt::format(", option {} could not start", skipped + 1));
     if (!t.goal_reached && !first_failed) first_failed = &t;
   }
   if (first_failed)
