@@ -5,15 +5,14 @@
 
 #include <catch2/catch.hpp>
 
-#include <random>
-
 namespace {
 
-// Moving right may slip one cell further (when `slip` > 0), so that executions draw from the Rng.
+// Moving right may slip one cell further (half the time when `slippery`), so that executions draw
+// from the Rng.
 struct SwitchCorridor {
   int x = 0;
   bool on = false;
-  double slip = 0;
+  bool slippery = false;
   dpa::Index state_dim() const { return 2; }
   int primitive_count() const { return 3; }
   std::string primitive_name(int i) const { return i == 0 ? "left" : i == 1 ? "right" : "press"; }
@@ -30,9 +29,14 @@ struct SwitchCorridor {
     return x == 0;
   }
   dpa::Scalar step(int i, dpa::Rng& rng) {
-    if (i == 0) --x;
-    else if (i == 1) x = std::min(4, x + 1 + (std::uniform_real_distribution<double>(0, 1)(rng) < slip ? 1 : 0));
-    else on = !on;
+    if (i == 0) {
+      --x;
+    } else if (i == 1) {
+      const bool slip = slippery && (rng() & 1U);
+      x = std::min(4, x + (slip ? 2 : 1));
+    } else {
+      on = !on;
+    }
     return -1;
   }
   bool goal_reached() const { return x == 4; }
@@ -123,7 +127,7 @@ TEST_CASE("Tracing draws what an untraced execution draws: the same runs, the sa
   // whether the goal is reached, so the runs differ by seed.
   int reached = 0;
   for (std::uint64_t seed = 1; seed <= 20; ++seed) {
-    SwitchCorridor plain{.slip = 0.5}, traced{.slip = 0.5};
+    SwitchCorridor plain{.slippery = true}, traced{.slippery = true};
     dpa::Rng r1(seed), r2(seed);
     plain.reset(r1);
     traced.reset(r2);

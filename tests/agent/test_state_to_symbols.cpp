@@ -245,9 +245,10 @@ TEST_CASE("With producible_only, targets translate only into symbols the model c
   }
   CHECK(produced > 0);  // the corridor's moves and the switch make symbols beyond the start
 
-  // Reached from the start, not merely added: 2 needs 1, which the first action listed needs to
-  // come after (so one pass is not enough); 4 is added only after 3, which nothing adds; 5 only by
-  // a failure outcome (a failed state is no goal).
+  // Reached from the start, not merely added. Symbol 0 is the start. The first action listed adds
+  // 2 but needs 1, which only the second action adds, so a single pass over the actions would miss
+  // 2. Symbol 4 needs 3, which no action adds; 5 comes only from a failure outcome (a failed state
+  // is no goal).
   ActionsOnly chain{{action({1}, {2}), action({0}, {1}), action({3}, {4}), action({0}, {5}, -1)}};
   CHECK(dpa::agent::producible_symbols(chain) == std::vector<char>{1, 1, 1, 0, 0, 0});
 

@@ -23,24 +23,28 @@ namespace dpa::agent {
 struct TraceStep {
   std::size_t action = 0;  // the model's action
   OptionId option = 0;
-  bool started = false;     // false: the option could not start and execution skipped it
-  std::vector<int> unmet;   // the action's precondition symbols that did not hold before it
-  State state;              // the low-level state before it
+  bool started = false;    // false: the option could not start and execution skipped it
+  std::vector<int> unmet;  // the action's precondition symbols that did not hold before it
+  State state;             // the low-level state before it
 };
 
 enum class PlanFailure {
-  none,                 // the goal was reached
-  not_initiable,        // some option of the plan could not start
-  goal_symbols_unmet,   // every option ran, but some goal symbol did not hold at the end
-  goal_not_implied,     // the goal symbols held at the end, the world's goal did not
+  none,                // the goal was reached
+  not_initiable,       // some option of the plan could not start
+  goal_symbols_unmet,  // every option ran, but some goal symbol did not hold at the end
+  goal_not_implied,    // the goal symbols held at the end, the world's goal did not
 };
 
 inline const char* failure_name(PlanFailure f) {
   switch (f) {
-    case PlanFailure::none: return "reached the goal";
-    case PlanFailure::not_initiable: return "an option could not start";
-    case PlanFailure::goal_symbols_unmet: return "ended without the goal symbols";
-    case PlanFailure::goal_not_implied: return "the goal symbols held, the goal did not";
+    case PlanFailure::none:
+      return "reached the goal";
+    case PlanFailure::not_initiable:
+      return "an option could not start";
+    case PlanFailure::goal_symbols_unmet:
+      return "ended without the goal symbols";
+    case PlanFailure::goal_not_implied:
+      return "the goal symbols held, the goal did not";
   }
   return "?";
 }
@@ -48,7 +52,7 @@ inline const char* failure_name(PlanFailure f) {
 struct PlanTrace {
   std::vector<TraceStep> steps;  // up to the option after which the goal held, or the whole plan
   bool goal_reached = false;
-  std::vector<int> unmet_goal;   // goal symbols that did not hold at the end
+  std::vector<int> unmet_goal;  // goal symbols that did not hold at the end
   State final_state;
 
   // The first step whose precondition symbols did not all hold, or whose option could not start
@@ -74,18 +78,20 @@ struct PlanTrace {
 // exactly as options::execute_plan with stop_at_goal (the same random draws, so a traced check
 // scores what an untraced one would), and traces it. `goal_symbols`: the task's goal symbol ids.
 template <Environment Env, typename Model>
-PlanTrace trace_plan(Env& env, const options::OptionSet& options, const Model& m, const std::vector<std::size_t>& actions,
-                     const std::vector<int>& goal_symbols, Rng& rng, int max_steps) {
+PlanTrace trace_plan(Env& env, const options::OptionSet& options, const Model& m,
+                     const std::vector<std::size_t>& actions, const std::vector<int>& goal_symbols, Rng& rng,
+                     int max_steps) {
   std::vector<OptionId> plan;
   plan.reserve(actions.size());
   for (std::size_t a : actions) plan.push_back(m.option_of(a));
   PlanTrace trace;
-  const auto result = options::execute_plan(env, options, plan, rng, max_steps, true, [&](std::size_t k, bool can_start) {
-    TraceStep step{actions[k], plan[k], can_start, {}, env.state()};
-    for (int id : m.action(actions[k]).precondition)
-      if (!m.holds(id, step.state)) step.unmet.push_back(id);
-    trace.steps.push_back(std::move(step));
-  });
+  const auto result =
+      options::execute_plan(env, options, plan, rng, max_steps, true, [&](std::size_t k, bool can_start) {
+        TraceStep step{actions[k], plan[k], can_start, {}, env.state()};
+        for (int id : m.action(actions[k]).precondition)
+          if (!m.holds(id, step.state)) step.unmet.push_back(id);
+        trace.steps.push_back(std::move(step));
+      });
   trace.goal_reached = result.goal_reached;
   trace.final_state = env.state();
   for (int id : goal_symbols)
@@ -107,7 +113,8 @@ std::string format_trace(const PlanTrace& trace, const Model& m, const std::vect
   for (std::size_t k = 0; k < trace.steps.size(); ++k) {
     const auto& s = trace.steps[k];
     const auto option = static_cast<std::size_t>(s.option);
-    out += fmt::format("{:>3} {:<24} from [{:.3f}] {}{}\n", k + 1, option < option_names.size() ? option_names[option] : "?",
+    out += fmt::format("{:>3} {:<24} from [{:.3f}] {}{}\n", k + 1,
+                       option < option_names.size() ? option_names[option] : "?",
                        fmt::join(s.state.begin(), s.state.end(), " "), s.started ? "ran" : "skipped (could not start)",
                        s.unmet.empty() ? "" : "; precondition not holding: " + names(s.unmet));
   }
