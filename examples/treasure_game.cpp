@@ -257,6 +257,7 @@ struct RunArgs {
   int cycles = 8;
   std::uint64_t seed = 1;
   fs::path out;
+  bool save_data = false;  // the loop's transitions and initiation data after the last cycle
   Protocol protocol;
 };
 
@@ -278,7 +279,8 @@ void draw_symbols(const Model& m, const tg::Map& map, const dpa::TransitionData&
   }
 }
 
-// Each open-loop check run of ω^g in one line, then the first failed run option by option.
+// Each open-loop check run of ω^g in one line, then each failed run and the first successful one
+// option by option.
 template <typename Model, typename Loop>
 std::string trace_text(const CycleReport& r, const Model& m, const Loop& loop) {
   std::vector<dpa::OptionId> all(loop.options().size());
@@ -286,17 +288,21 @@ std::string trace_text(const CycleReport& r, const Model& m, const Loop& loop) {
   const auto option_names = loop.names_of(all);
   std::string out = fmt::format("The task plan (ω^g, {} options) run open-loop {} times from a reset.\n\n",
                                 r.task_plan.size(), r.check_traces.size());
-  const dpa::agent::PlanTrace* first_failed = nullptr;
   for (std::size_t k = 0; k < r.check_traces.size(); ++k) {
     const auto& t = r.check_traces[k];
     const int at = t.first_divergence(), skipped = t.first_skipped();
     out += fmt::format("run {:>2}: {}{}{}\n", k + 1, dpa::agent::failure_name(t.failure()),
                        at < 0 ? std::string() : fmt::format("; first parted from the model at option {}", at + 1),
                        skipped < 0 ? std::string() : fmt::format(", option {} could not start", skipped + 1));
-    if (!t.goal_reached && !first_failed) first_failed = &t;
   }
-  if (first_failed)
-    out += "\nThe first failed run:\n" + dpa::agent::format_trace(*first_failed, m, option_names);
+  // Every failed run option by option, and the first that reached the goal to compare them with.
+  bool reached_shown = false;
+  for (std::size_t k = 0; k < r.check_traces.size(); ++k) {
+    const auto& t = r.check_traces[k];
+    if (t.goal_reached && reached_shown) continue;
+    reached_shown = reached_shown || t.goal_reached;
+    out += fmt::format("\nRun {}:\n{}", k + 1, dpa::agent::format_trace(t, m, option_names));
+  }
   return out;
 }
 
@@ -341,6 +347,10 @@ int run_command(const RunArgs& args) {
     });
 
     if (loop.model()) draw_symbols(*loop.model(), map, loop.transitions(), args.out / "symbols");
+    if (args.save_data) {
+      dpa::csv::write_transitions(loop.transitions(), args.out / "transitions.csv");
+      dpa::csv::write_initiation(loop.initiation(), args.out / "initiation.csv");
+    }
     if (!loop.task_plan().empty()) {
       // Replays the final task plan once from a reset, recording every primitive step.
       tg::RecordingGame recorder{Game(map)};
@@ -598,6 +608,8 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--seed", run.seed, "seed (an experiment's results.csv lists each run's)");
   run_cmd->add_option("--out", run.out, "output folder")->required();
   run_cmd->add_option("--threads", run.protocol.abstraction_threads, "abstraction threads (0 = all)");
+  run_cmd->add_flag("--save-data", run.save_data,
+                    "write the data of the last cycle as transitions.csv and initiation.csv (for abstract)");
   add_protocol(run_cmd, run.protocol);
 
   ExperimentArgs exp;
