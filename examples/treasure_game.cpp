@@ -352,21 +352,46 @@ int run_command(const RunArgs& args) {
       dpa::csv::write_initiation(loop.initiation(), args.out / "initiation.csv");
     }
     if (!loop.task_plan().empty()) {
-      // Replays the final task plan once from a reset, recording every primitive step.
-      tg::RecordingGame recorder{Game(map)};
+      // Replays the final task plan from a reset, recording every primitive step, up to 20 times:
+      // the first replay that reaches the goal is task_plan.svg (the first replay when none does),
+      // the first that fails is task_plan_failed.svg, to show where the world parts from the model.
       dpa::Rng replay(args.seed ^ 0x9e3779b97f4a7c15ULL);
-      recorder.clear();
-      recorder.reset(replay);
-      bool reached = false;
-      for (auto id : loop.task_plan()) {
-        const auto& o = loop.options().at(id);
-        recorder.label(o.name(recorder));
-        if (dpa::options::can_execute(recorder, o)) dpa::options::run(recorder, o, replay, dpa::options::default_max_steps, nullptr, nullptr);
-        if ((reached = recorder.goal_reached())) break;
+      auto replay_once = [&](tg::RecordingGame& recorder) {
+        recorder.reset(replay);
+        recorder.clear();
+        for (auto id : loop.task_plan()) {
+          const auto& o = loop.options().at(id);
+          recorder.label(o.name(recorder));
+          if (dpa::options::can_execute(recorder, o))
+            dpa::options::run(recorder, o, replay, dpa::options::default_max_steps, nullptr, nullptr);
+          if (recorder.goal_reached()) return true;
+        }
+        return false;
+      };
+      auto draw = [&](const tg::RecordingGame& recorder, const fs::path& file) {
+        tg::render_animation(map, recorder.frames(), recorder.labels(), {.stride = 2}).save(file);
+      };
+      constexpr int replays = 20;
+      int first_reached = 0, first_failed = 0;
+      for (int k = 1; k <= replays && !(first_reached && first_failed); ++k) {
+        tg::RecordingGame recorder{Game(map)};
+        const bool reached = replay_once(recorder);
+        if (reached && !first_reached) {
+          first_reached = k;
+          draw(recorder, args.out / "task_plan.svg");
+        } else if (!reached && !first_failed) {
+          first_failed = k;
+          draw(recorder, args.out / "task_plan_failed.svg");
+          if (!first_reached) draw(recorder, args.out / "task_plan.svg");  // until a replay reaches the goal
+        }
       }
-      tg::render_animation(map, recorder.frames(), recorder.labels(), {.stride = 2}).save(args.out / "task_plan.svg");
-      fmt::print("\nTask plan (ω^g) of the last cycle{}:\n{}\n", reached ? ", which reached the goal in the replay" : "",
+      fmt::print("\nTask plan (ω^g) of the last cycle{}:\n{}\n",
+                 first_reached ? fmt::format(", which reached the goal in replay {}", first_reached)
+                               : fmt::format(" (none of {} replays reached the goal)", replays),
                  dpa::agent::format_plan(loop.names_of(loop.task_plan())));
+      if (first_failed)
+        fmt::print("Replay {} did not reach the goal: {}/task_plan_failed.svg shows where it stopped.\n", first_failed,
+                   args.out.string());
     } else {
       fmt::print("\nNo task plan in the last cycle (the goal was {}).\n",
                  loop.model() && loop.model()->goal_symbols() ? "not reachable in the model" : "never reached during exploration");
