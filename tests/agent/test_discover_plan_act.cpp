@@ -9,35 +9,11 @@
 #include <dpa/learn/kde.hpp>
 
 #include "abstraction/corridor.hpp"
+#include "agent/switch_corridor.hpp"
 
 namespace {
 
-struct SwitchCorridor {
-  int x = 0;
-  bool on = false;
-  dpa::Index state_dim() const { return 2; }
-  int primitive_count() const { return 3; }
-  std::string primitive_name(int i) const { return i == 0 ? "left" : i == 1 ? "right" : "press"; }
-  bool one_shot(int i) const { return i == 2; }
-  dpa::State reset(dpa::Rng&) {
-    x = 0;
-    on = false;
-    return state();
-  }
-  dpa::State state() const { return dpa::State{{x / 4.0, on ? 1.0 : 0.0}}; }
-  bool available(int i) const {
-    if (i == 0) return x > 0;
-    if (i == 1) return x < 4 && (x != 2 || on);
-    return x == 0;
-  }
-  dpa::Scalar step(int i, dpa::Rng&) {
-    if (i == 0) --x;
-    else if (i == 1) ++x;
-    else on = !on;
-    return -1;
-  }
-  bool goal_reached() const { return x == 4; }
-};
+using dpa::test::SwitchCorridor;
 
 using KnnAbstraction = dpa::AbstractionType<dpa::test::KnnClassifier, dpa::learn::GaussianKde, dpa::learn::Dbscan>;
 template <typename Selector>

@@ -5,42 +5,11 @@
 
 #include <catch2/catch.hpp>
 
+#include "agent/switch_corridor.hpp"
+
 namespace {
 
-// Moving right may slip one cell further (half the time when `slippery`), so that executions draw
-// from the Rng.
-struct SwitchCorridor {
-  int x = 0;
-  bool on = false;
-  bool slippery = false;
-  dpa::Index state_dim() const { return 2; }
-  int primitive_count() const { return 3; }
-  std::string primitive_name(int i) const { return i == 0 ? "left" : i == 1 ? "right" : "press"; }
-  bool one_shot(int i) const { return i == 2; }
-  dpa::State reset(dpa::Rng&) {
-    x = 0;
-    on = false;
-    return state();
-  }
-  dpa::State state() const { return dpa::State{{x / 4.0, on ? 1.0 : 0.0}}; }
-  bool available(int i) const {
-    if (i == 0) return x > 0;
-    if (i == 1) return x < 4 && (x != 2 || on);
-    return x == 0;
-  }
-  dpa::Scalar step(int i, dpa::Rng& rng) {
-    if (i == 0) {
-      --x;
-    } else if (i == 1) {
-      const bool slip = slippery && (rng() & 1U);
-      x = std::min(4, x + (slip ? 2 : 1));
-    } else {
-      on = !on;
-    }
-    return -1;
-  }
-  bool goal_reached() const { return x == 4; }
-};
+using dpa::test::SwitchCorridor;
 
 enum Symbol { switch_on, at_goal, at_start };
 
