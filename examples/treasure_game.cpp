@@ -73,6 +73,7 @@ struct Protocol {
   int goal_states = 5;  // DiscoverPlanActConfig::goal_translation_states (0 = the reference: classifier only)
   bool narrow_goal = false;  // DiscoverPlanActConfig::narrow_model_goal
   bool producible_targets = false;  // StateToSymbolsConfig::producible_only (targets and translated goals)
+  double symbol_coverage = 0;  // SymbolConfig::min_coverage (0 = the reference's duplicate test)
   int abstraction_threads = 0;  // 0 = OpenMP's default
 
   int steps_for(int domain) const { return dpa_steps > 0 ? dpa_steps : tg::paper_dpa_steps[domain - 1]; }
@@ -81,12 +82,13 @@ struct Protocol {
     // The opt-in rules are named only when on. Grids measured before the goal-state translation
     // existed have no goal_states entry, so they are not resumed with it (their cycles had none).
     return fmt::format("dpa_eps={} dpa_steps={} d_eps={} d_steps={} check_runs={} replan_runs={} target_attempts={} "
-                       "sigma={} planner=astar-hmax-most-likely{}{}{}{}{}",
+                       "sigma={} planner=astar-hmax-most-likely{}{}{}{}{}{}",
                        dpa_eps, dpa_steps > 0 ? std::to_string(dpa_steps) : "paper", d_eps, d_steps, check_runs,
                        replan_runs, target_attempts, sigma, resolve_conflicts ? " resolve_conflicts" : "",
                        require_support ? " require_support" : "",
                        goal_states > 0 ? fmt::format(" goal_states={}", goal_states) : "",
-                       narrow_goal ? " narrow_goal" : "", producible_targets ? " producible_targets" : "");
+                       narrow_goal ? " narrow_goal" : "", producible_targets ? " producible_targets" : "",
+                       symbol_coverage > 0 ? fmt::format(" symbol_coverage={}", symbol_coverage) : "");
   }
 };
 
@@ -110,6 +112,7 @@ TgAbstraction make_abstraction(const Protocol& p) {
   dpa::AbstractionConfig config;
   config.threads = p.abstraction_threads;
   config.grounding.require_support = p.require_support;
+  config.symbols.min_coverage = p.symbol_coverage;
   dpa::learn::PreconditionSvmConfig svm;
   svm.resolve_conflicts = p.resolve_conflicts;
   return TgAbstraction(config, dpa::learn::PreconditionSvm(svm));
@@ -620,6 +623,10 @@ int main(int argc, char** argv) {
                   "narrow the model's goal symbols with the end states that were not goals (off by default)");
     cmd->add_flag("--producible-targets", p.producible_targets,
                   "translate targets and goal states only into symbols the model can make true (off by default)");
+    cmd->add_option("--symbol-coverage", p.symbol_coverage,
+                    "two symbols are the same only if each holds in this fraction of the other's samples "
+                    "(0 = off, the reference's test)")
+        ->check(CLI::Range(0.0, 1.0));
     cmd->add_option("--goal-states", p.goal_states,
                     "without goal symbols from the model, translate up to this many goal states (0 = off)");
   };

@@ -3,6 +3,7 @@
 #include <dpa/abstraction/abstraction.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 #include <catch2/catch.hpp>
@@ -178,6 +179,13 @@ TEST_CASE("pipeline: bad inputs are errors that say what is wrong", "[abstractio
     dpa::InitiationData id3(3);
     id3.append(State{{0.1, 0.0, 0.0}}, 0, true);
     CHECK_THROWS_WITH(abstraction.build(id3, c.td, rng), Catch::Contains("dimension 3"));
+  }
+  SECTION("a symbol coverage outside [0, 1]") {
+    dpa::AbstractionConfig config;
+    config.symbols.min_coverage = 1.5;
+    CHECK_THROWS_WITH(KnnAbstraction(config), Catch::Contains("min_coverage 1.5"));
+    config.symbols.min_coverage = std::nan("");
+    CHECK_THROWS_WITH(KnnAbstraction(config), Catch::Contains("must be in [0, 1]"));
   }
   SECTION("every mask empty") {
     dpa::TransitionData still(2);

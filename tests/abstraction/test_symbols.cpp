@@ -71,6 +71,45 @@ TEST_CASE("symbols: de-duplication compares mean vectors and ranges", "[abstract
   CHECK_FALSE(v[0].holds(dpa::State{{0.9, 0.1, 0.0}}));
 }
 
+TEST_CASE("symbols: with min_coverage a narrow symbol does not swallow a wider candidate", "[abstraction][symbols]") {
+  // Stops at x = 0.62 on three floors and at 0.645 on a fourth, one outcome (a fifth of its rows at
+  // 0.645), after a symbol of the 0.62 stops alone: the means are 0.005 apart and the ranges meet.
+  Points wide_points(1, 10);
+  wide_points << 0.620, 0.620, 0.621, 0.619, 0.620, 0.621, 0.619, 0.620, 0.645, 0.646;
+  auto narrow = [] { return symbol(0, {0}, {0.620}, 1, 0.002); };
+  auto wide = [&] {
+    dpa::Rng rng(2);
+    return Symbol<Kde>(0, {0}, Kde::from_points(wide_points, 0.002), rng, 100);
+  };
+  const dpa::State at_gold{{0.645}};
+  REQUIRE_FALSE(narrow().holds(at_gold));
+  REQUIRE(wide().holds(at_gold));
+
+  SymbolConfig reference;
+  Vocabulary<Kde> merged;
+  merged.add(narrow(), reference);
+  CHECK(merged.add(wide(), reference) == 0);  // the reference's test: taken for the narrow one
+  CHECK(merged.size() == 1);
+
+  SymbolConfig covering;
+  covering.min_coverage = 0.95;
+  CHECK(narrow().coverage_of(wide().samples()) < 0.95);  // about a fifth of the wide samples lie at 0.645
+  CHECK(wide().coverage_of(narrow().samples()) == 1.0);
+  Vocabulary<Kde> kept;
+  kept.add(narrow(), covering);
+  const int w = kept.add(wide(), covering);
+  CHECK(w == 1);
+  CHECK(kept[static_cast<std::size_t>(w)].holds(at_gold));
+  // The same distribution drawn with another stream still is one symbol.
+  CHECK(kept.add(symbol(0, {0}, {0.620}, 3, 0.002), covering) == 0);
+  CHECK(kept.size() == 2);
+  // A candidate inside an existing symbol joins it: the wide one first, then the narrow one.
+  Vocabulary<Kde> inside;
+  inside.add(wide(), covering);
+  CHECK(inside.add(narrow(), covering) == 0);
+  CHECK(inside.size() == 1);
+}
+
 TEST_CASE("grounding: pruning, full product and beam find the same accepted conjunction", "[abstraction][grounding]") {
   const SymbolConfig config;
   Vocabulary<Kde> v;

@@ -271,7 +271,10 @@ public:
         classifier_(std::move(classifier)),
         density_(std::move(density)),
         clusterer_(std::move(clusterer)),
-        start_clusterer_(std::move(start_clusterer)) {}
+        start_clusterer_(std::move(start_clusterer)) {
+    const double c = config_.symbols.min_coverage;
+    if (!(c >= 0 && c <= 1)) fail("AbstractionConfig: symbols.min_coverage {} must be in [0, 1]", c);
+  }
 
   const AbstractionConfig& config() const { return config_; }
 

@@ -29,6 +29,20 @@ struct SymbolConfig {
   // (Euclidean) and their sample ranges meet in every variable.
   double mean_gap = 0.1;
   bool range_test = true;
+  // When > 0, a candidate that passes the tests above is the existing symbol only if that symbol
+  // also holds in at least this fraction of the candidate's samples (0 = off, the reference's
+  // test): a candidate inside an existing symbol still joins it, one reaching beyond it does not.
+  // The mean gap is
+  // more than a cell of the Treasure Game, so the reference's test lets a narrow symbol swallow a
+  // wider candidate whose range it meets, and the wider one's extra mass is lost: in a domain-5 run
+  // (seed 6406219611078284949, cycle 7) go_right stops at x = 0.62-0.63 on three floors and at 0.645,
+  // on the gold, on the fourth; the one outcome's symbol (all four) was taken for an existing symbol
+  // at 0.621 (sd 0.0025), so no symbol held where the gold is and the task plan gambled on picking it
+  // up from elsewhere. On that cycle's data (21,787 transitions) 0.9 gives 64 symbols and 13,923
+  // actions instead of 39 and 3,296, and a symbol at x = 0.616-0.647; testing both ways round (the
+  // existing symbol within the candidate too) gave 89 and 24,579, splitting near-copies fitted with
+  // different bandwidths. Off by default: the committed grids were measured without it.
+  double min_coverage = 0;
 };
 
 template <typename Density>
@@ -97,7 +111,13 @@ public:
     if (config.range_test)
       for (Index v = 0; v < lo_.size(); ++v)
         if (lo_(v) > other.hi_(v) || other.lo_(v) > hi_(v)) return false;
+    if (config.min_coverage > 0) return coverage_of(other.samples_) >= config.min_coverage;
     return true;
+  }
+  // The fraction of `points` (factor variables x points) in which the symbol holds.
+  double coverage_of(const Points& points) const {
+    if (points.cols() == 0) return 1.0;
+    return static_cast<double>((density_.log_density(points).array() >= floor_).count()) / static_cast<double>(points.cols());
   }
 
 private:
