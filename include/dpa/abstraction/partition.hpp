@@ -44,6 +44,15 @@ struct PartitionConfig {
   // cannot share a start-set cluster (for DBSCAN: whenever this >= the start-set clusterer's eps),
   // so the clusterer is not asked. Set it to infinity for a clusterer without a neighbourhood radius.
   Scalar separation = 0.07;
+  // When > 0, an effect cluster is cut where the rows of its start-state clusters (the start-set
+  // clusterer's) end in ranges more than this far apart in some changed variable: DBSCAN chains stop
+  // positions a few pixels apart into one outcome, and where each start region stops at its own
+  // place the one outcome's symbol covers them all (0 = off, the reference). In a domain-5 run (seed
+  // 6406219611078284949, cycle 7) go_right stopped at x = 0.619-0.624 on two floors, 0.626-0.631 on
+  // the top one and 0.644-0.649 on the bottom one, at the gold: one cluster and one partition, whose
+  // symbol, taken for an existing one at 0.621, held nowhere near the gold. 0.01 is about two moves
+  // of the game (2-4 px of 672). Off by default: the committed grids were measured without it.
+  Scalar split_gap = 0;
 };
 
 // One outcome of a partition: rows (ascending) that all changed exactly `mask`.
@@ -84,6 +93,7 @@ struct PartitionStats {
   Index noise_dropped = 0;       // ... of which were too far from every cluster (dropped, counted)
   Index tiny_pieces = 0;         // pieces below min_cluster_size or without a start-state cluster ...
   Index tiny_attached = 0;       // ... of which joined the nearest partition
+  Index effect_splits = 0;       // effect clusters cut by start region (split_gap)
 
   void add(const PartitionStats& o) {
     empty_mask_rows += o.empty_mask_rows;
@@ -93,6 +103,7 @@ struct PartitionStats {
     noise_dropped += o.noise_dropped;
     tiny_pieces += o.tiny_pieces;
     tiny_attached += o.tiny_attached;
+    effect_splits += o.effect_splits;
   }
 };
 
@@ -209,6 +220,60 @@ struct UnionFind {
   }
 };
 
+// PartitionConfig::split_gap: cuts one effect cluster (`members`: columns of X, the masked next
+// states of `rows`) into the groups of its start-state clusters whose effect ranges lie more than
+// `gap` apart in some variable. Start-state noise joins the group whose range is nearest its effect.
+// Returns the pieces, each ascending, in order of their first member; one piece when nothing is cut.
+template <typename C>
+std::vector<std::vector<Index>> split_by_start(const C& clusterer, const PointsView& starts, const Points& X,
+                                               const std::vector<Index>& rows, const std::vector<Index>& members,
+                                               Scalar gap, OptionId option) {
+  std::vector<Index> member_rows;
+  for (Index i : members) member_rows.push_back(rows[static_cast<std::size_t>(i)]);
+  const Labels labels = cluster_checked(clusterer, gather(starts, member_rows), option);
+  const int k = cluster_count(labels);
+  if (k <= 1) return {members};
+  std::vector<State> lo(static_cast<std::size_t>(k), State::Constant(X.rows(), std::numeric_limits<Scalar>::infinity()));
+  std::vector<State> hi(static_cast<std::size_t>(k), State::Constant(X.rows(), -std::numeric_limits<Scalar>::infinity()));
+  for (std::size_t j = 0; j < members.size(); ++j) {
+    const int l = labels(static_cast<Index>(j));
+    if (l < 0) continue;
+    lo[static_cast<std::size_t>(l)] = lo[static_cast<std::size_t>(l)].cwiseMin(X.col(members[j]));
+    hi[static_cast<std::size_t>(l)] = hi[static_cast<std::size_t>(l)].cwiseMax(X.col(members[j]));
+  }
+  UnionFind uf(static_cast<std::size_t>(k));
+  for (int a = 0; a < k; ++a)
+    for (int b = a + 1; b < k; ++b) {
+      const auto ua = static_cast<std::size_t>(a), ub = static_cast<std::size_t>(b);
+      const bool apart = ((lo[ua] - hi[ub]).array() > gap).any() || ((lo[ub] - hi[ua]).array() > gap).any();
+      if (!apart) uf.unite(a, b);
+    }
+  std::vector<int> piece_of_root(static_cast<std::size_t>(k), -1);
+  std::vector<std::vector<Index>> pieces;
+  for (std::size_t j = 0; j < members.size(); ++j) {
+    int l = labels(static_cast<Index>(j));
+    if (l < 0) {  // the group whose effect range is nearest (distance to the box, largest over variables)
+      Scalar best = std::numeric_limits<Scalar>::infinity();
+      const auto x = X.col(members[j]);
+      for (int g = 0; g < k; ++g) {
+        const auto ug = static_cast<std::size_t>(g);
+        const Scalar d = (lo[ug] - x).cwiseMax(x - hi[ug]).cwiseMax(0).maxCoeff();
+        if (d < best) {
+          best = d;
+          l = g;
+        }
+      }
+    }
+    const auto root = static_cast<std::size_t>(uf.find(l));
+    if (piece_of_root[root] < 0) {
+      piece_of_root[root] = static_cast<int>(pieces.size());
+      pieces.emplace_back();
+    }
+    pieces[static_cast<std::size_t>(piece_of_root[root])].push_back(members[j]);
+  }
+  return pieces;
+}
+
 inline Scalar min_distance(const PointsView& states, std::span<const Index> a, std::span<const Index> b) {
   Scalar best = std::numeric_limits<Scalar>::infinity();
   for (Index i : a)
@@ -229,6 +294,7 @@ std::vector<Partition> partition_option(const TransitionData& data, OptionId opt
   auto option_rows = data.rows_of(option);
   if (option_rows.empty()) fail("partition_option: option {} has no transitions", option);
   if (config.min_cluster_size < 1) fail("PartitionConfig: min_cluster_size {} must be >= 1", config.min_cluster_size);
+  if (!(config.split_gap >= 0)) fail("PartitionConfig: split_gap {} must be >= 0", config.split_gap);
   PartitionStats stats;
   const PointsView starts = data.states();
   const PointsView ends = data.next_states();
@@ -298,11 +364,23 @@ std::vector<Partition> partition_option(const TransitionData& data, OptionId opt
           }
       }
     }
-    std::vector<std::vector<Index>> clusters(static_cast<std::size_t>(groups));
+    std::vector<std::vector<Index>> members(static_cast<std::size_t>(groups));  // columns of X
     for (Index i = 0; i < labels.size(); ++i) {
       int l = labels(i);
       if (l <= -2) l = -2 - l;
-      if (l >= 0) clusters[static_cast<std::size_t>(l)].push_back(rows[static_cast<std::size_t>(i)]);
+      if (l >= 0) members[static_cast<std::size_t>(l)].push_back(i);
+    }
+    std::vector<std::vector<Index>> clusters;
+    for (const auto& group : members) {
+      if (group.empty()) continue;
+      auto cut = config.split_gap > 0
+                     ? detail::split_by_start(starts_clusterer, starts, X, rows, group, config.split_gap, option)
+                     : std::vector<std::vector<Index>>{group};
+      stats.effect_splits += static_cast<Index>(cut.size()) - 1;
+      for (const auto& piece : cut) {
+        clusters.emplace_back();
+        for (Index i : piece) clusters.back().push_back(rows[static_cast<std::size_t>(i)]);
+      }
     }
 
     for (auto& c_rows : clusters) {
