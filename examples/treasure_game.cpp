@@ -627,8 +627,8 @@ int main(int argc, char** argv) {
     cmd->add_flag("--producible-targets", p.producible_targets,
                   "translate targets and goal states only into symbols the model can make true (off by default)");
     cmd->add_option("--symbol-coverage", p.symbol_coverage,
-                    "two symbols are the same only if each holds in this fraction of the other's samples "
-                    "(0 = off, the reference's test)")
+                    "a candidate symbol joins an existing one only if that one holds in this fraction of its "
+                    "samples (0 = off, the reference's test)")
         ->check(CLI::Range(0.0, 1.0));
     cmd->add_option("--split-gap", p.split_gap,
                     "cut an effect cluster where its start regions end more than this far apart (0 = off)")

@@ -32,9 +32,9 @@ struct SymbolConfig {
   // When > 0, a candidate that passes the tests above is the existing symbol only if that symbol
   // also holds in at least this fraction of the candidate's samples (0 = off, the reference's
   // test): a candidate inside an existing symbol still joins it, one reaching beyond it does not.
-  // The mean gap is
-  // more than a cell of the Treasure Game, so the reference's test lets a narrow symbol swallow a
-  // wider candidate whose range it meets, and the wider one's extra mass is lost: in a domain-5 run
+  // The mean gap is more than a cell of the Treasure Game, so the reference's test lets a narrow
+  // symbol swallow a wider candidate whose range it meets, and the wider one's extra mass is lost:
+  // in a domain-5 run
   // (seed 6406219611078284949, cycle 7) go_right stops at x = 0.62-0.63 on three floors and at 0.645,
   // on the gold, on the fourth; the one outcome's symbol (all four) was taken for an existing symbol
   // at 0.621 (sd 0.0025), so no symbol held where the gold is and the task plan gambled on picking it
