@@ -75,6 +75,7 @@ struct Protocol {
   bool producible_targets = false;  // StateToSymbolsConfig::producible_only (targets and translated goals)
   double symbol_coverage = 0;  // SymbolConfig::min_coverage (0 = the reference's duplicate test)
   double split_gap = 0;        // PartitionConfig::split_gap (0 = off, the reference)
+  double reuse_settings = 0;   // PreconditionConfig::reuse_growth (0 = off: every cycle searches)
   int abstraction_threads = 0;  // 0 = OpenMP's default
 
   int steps_for(int domain) const { return dpa_steps > 0 ? dpa_steps : tg::paper_dpa_steps[domain - 1]; }
@@ -83,14 +84,15 @@ struct Protocol {
     // The opt-in rules are named only when on. Grids measured before the goal-state translation
     // existed have no goal_states entry, so they are not resumed with it (their cycles had none).
     return fmt::format("dpa_eps={} dpa_steps={} d_eps={} d_steps={} check_runs={} replan_runs={} target_attempts={} "
-                       "sigma={} planner=astar-hmax-most-likely{}{}{}{}{}{}{}",
+                       "sigma={} planner=astar-hmax-most-likely{}{}{}{}{}{}{}{}",
                        dpa_eps, dpa_steps > 0 ? std::to_string(dpa_steps) : "paper", d_eps, d_steps, check_runs,
                        replan_runs, target_attempts, sigma, resolve_conflicts ? " resolve_conflicts" : "",
                        require_support ? " require_support" : "",
                        goal_states > 0 ? fmt::format(" goal_states={}", goal_states) : "",
                        narrow_goal ? " narrow_goal" : "", producible_targets ? " producible_targets" : "",
                        symbol_coverage > 0 ? fmt::format(" symbol_coverage={}", symbol_coverage) : "",
-                       split_gap > 0 ? fmt::format(" split_gap={}", split_gap) : "");
+                       split_gap > 0 ? fmt::format(" split_gap={}", split_gap) : "",
+                       reuse_settings > 0 ? fmt::format(" reuse_settings={}", reuse_settings) : "");
   }
 };
 
@@ -116,6 +118,7 @@ TgAbstraction make_abstraction(const Protocol& p) {
   config.grounding.require_support = p.require_support;
   config.symbols.min_coverage = p.symbol_coverage;
   config.partition.split_gap = p.split_gap;
+  config.precondition.reuse_growth = p.reuse_settings;
   dpa::learn::PreconditionSvmConfig svm;
   svm.resolve_conflicts = p.resolve_conflicts;
   return TgAbstraction(config, dpa::learn::PreconditionSvm(svm));
@@ -632,6 +635,10 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0.0, 1.0));
     cmd->add_option("--split-gap", p.split_gap,
                     "cut an effect cluster where its start regions end more than this far apart (0 = off)")
+        ->check(CLI::NonNegativeNumber);
+    cmd->add_option("--reuse-settings", p.reuse_settings,
+                    "fit a precondition with last cycle's variables and (C, gamma) while its data grew by at "
+                    "most this fraction since they were searched (0 = off, search every cycle)")
         ->check(CLI::NonNegativeNumber);
     cmd->add_option("--goal-states", p.goal_states,
                     "without goal symbols from the model, translate up to this many goal states (0 = off)");

@@ -138,3 +138,41 @@ TEST_CASE("PreconditionSvm gives the same model with 1 and 2 threads", "[feature
   CHECK(std::get<3>(one) == std::get<3>(two));
   CHECK(std::get<4>(one) == std::get<4>(two));
 }
+
+TEST_CASE("PreconditionSvm::fit_with reuses settings on more data without searching", "[feature_selection]") {
+  dpa::Rng data_rng(17);
+  auto [X, y] = precondition_problem(600, data_rng);
+  dpa::Rng rng(1);
+  PreconditionSvm searched({.coarse_samples = 400});
+  searched.fit(X, y, rng);
+  const auto s = searched.settings();
+  REQUIRE(s.features == std::vector<int>{0, 2});
+
+  // 25% more data of the same problem: the settings carry over; the model is refitted on it.
+  dpa::Rng more_rng(18);
+  auto [X2, y2] = precondition_problem(750, more_rng);
+  PreconditionSvm reused({.coarse_samples = 400});
+  dpa::Rng rng2(1);
+  reused.fit_with(s, X2, y2, rng2);
+  CHECK(reused.features() == s.features);
+  CHECK(reused.c() == s.c);
+  CHECK(reused.gamma() == s.gamma);
+  CHECK(std::isnan(reused.cv_balanced_accuracy()));
+  CHECK(reused.fit_seconds().select == 0);
+  CHECK(reused.fit_seconds().tune == 0);
+  dpa::Rng test_rng(3);
+  auto [T, t] = precondition_problem(400, test_rng);
+  const Eigen::VectorXd p = reused.probabilities(T);
+  double right = 0;
+  for (Index k = 0; k < 400; ++k) right += (p(k) > 0.5) == (t(k) == 1);
+  CHECK(right / 400 > 0.95);
+
+  // Settings that do not fit the data are refused, naming the fault.
+  PreconditionSvm bad;
+  CHECK_THROWS_WITH(bad.fit_with({{0, 7}, 1, 4}, X, y, rng), Catch::Contains("feature 7"));
+  CHECK_THROWS_WITH(bad.fit_with({{2, 0}, 1, 4}, X, y, rng), Catch::Contains("ascending"));
+  CHECK_THROWS_WITH(bad.fit_with({{}, 1, 4}, X, y, rng), Catch::Contains("no variable"));
+  CHECK_THROWS_WITH(bad.fit_with({{0}, 0, 4}, X, y, rng), Catch::Contains("C = 0"));
+  CHECK_THROWS_WITH(bad.fit_with({{0}, 1, 4}, X, Labels::Zero(600), rng), Catch::Contains("single class"));
+  CHECK_THROWS_WITH(bad.settings(), Catch::Contains("before fit"));
+}

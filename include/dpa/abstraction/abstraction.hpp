@@ -4,6 +4,7 @@
 #pragma once
 
 #include <algorithm>
+#include <bit>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -64,8 +65,25 @@ struct BuildReport {
   SearchStats goal;
   std::vector<int> partitions_without_actions;  // indices into partitions()
   std::vector<int> partitions_with_beam;        // where the product exceeded the cap
+  int preconditions_reused = 0;                 // fitted with the previous build's settings
   bool goal_found = false;
 };
+
+// A hash of transition rows [begin, end) (option, start and next state bits), continued from `h`:
+// how a build recognises that the previous build's data is a prefix of its own.
+inline std::uint64_t hash_transitions(const TransitionData& t, Index begin, Index end,
+                                      std::uint64_t h = 0xcbf29ce484222325ULL) {
+  auto mix = [&h](std::uint64_t v) { h = splitmix64(h ^ v); };
+  const PointsView s = t.states(), n = t.next_states();
+  for (Index r = begin; r < end; ++r) {
+    mix(static_cast<std::uint64_t>(t.option(r)));
+    for (Index i = 0; i < s.rows(); ++i) {
+      mix(std::bit_cast<std::uint64_t>(static_cast<double>(s(i, r))));
+      mix(std::bit_cast<std::uint64_t>(static_cast<double>(n(i, r))));
+    }
+  }
+  return h;
+}
 
 template <typename Classifier, typename Density, typename Clusterer>
   requires ProbabilisticClassifier<Classifier> && DensityEstimator<Density> && dpa::Clusterer<Clusterer>
@@ -100,6 +118,8 @@ public:
   const GroundedAction& action(std::size_t k) const { return actions_.at(k); }
   OptionId option_of(std::size_t action) const { return actions_.at(action).option; }
   const BuildReport& report() const { return report_; }
+  // The number of transitions the model was built on.
+  Index transitions_seen() const { return transitions_seen_; }
 
   std::string symbol_name(int id) const {
     if (id < 0 || static_cast<std::size_t>(id) >= vocabulary_.size()) fail("SymbolicModel: no symbol {}", id);
@@ -199,6 +219,8 @@ private:
   }
 
   Index state_dim_ = 0;
+  Index transitions_seen_ = 0;
+  std::uint64_t transitions_hash_ = 0;
   std::string domain_name_;
   std::vector<std::string> option_names_;
   std::vector<Partition> partitions_;
@@ -272,6 +294,7 @@ public:
         density_(std::move(density)),
         clusterer_(std::move(clusterer)),
         start_clusterer_(std::move(start_clusterer)) {
+    check_precondition_config(config_.precondition);
     const double c = config_.symbols.min_coverage;
     if (!(c >= 0 && c <= 1)) fail("AbstractionConfig: symbols.min_coverage {} must be in [0, 1]", c);
   }
@@ -280,7 +303,10 @@ public:
 
   // Runs every stage. One draw from `rng` seeds per-task streams (stage, task index), so that the
   // model, and the PPDDL text, depend on the seed only, never on the thread count.
-  Model build(const InitiationData& initiation, const TransitionData& transitions, Rng& rng) const {
+  // `previous`: the model built before on a prefix of this data (the loop's data only grows), whose
+  // precondition settings may be reused (PreconditionConfig::reuse_growth); ignored when that is 0.
+  Model build(const InitiationData& initiation, const TransitionData& transitions, Rng& rng,
+              const Model* previous = nullptr) const {
     Stopwatch total;
     if (transitions.empty()) fail("Abstraction::build: the transition data is empty");
     if (initiation.empty()) fail("Abstraction::build: the initiation data is empty");
@@ -291,6 +317,18 @@ public:
     const int threads = config_.threads;
     Model m;
     m.state_dim_ = transitions.state_dim();
+    m.transitions_seen_ = transitions.size();
+    if (config_.precondition.reuse_growth > 0 && previous) {
+      const Index before = previous->transitions_seen_;
+      if (previous->state_dim_ != m.state_dim_ || before > transitions.size() ||
+          hash_transitions(transitions, 0, before) != previous->transitions_hash_)
+        fail("Abstraction::build: the previous model's {} transitions are not the first rows of these {}", before,
+             transitions.size());
+      m.transitions_hash_ = hash_transitions(transitions, before, transitions.size(), previous->transitions_hash_);
+    } else {
+      previous = nullptr;
+      m.transitions_hash_ = hash_transitions(transitions, 0, transitions.size());
+    }
     m.domain_name_ = config_.domain_name;
     m.option_names_ = config_.option_names;
     auto& report = m.report_;
@@ -339,12 +377,18 @@ public:
         const auto k = static_cast<std::size_t>(i);
         const auto [first, last] = same_option[k];
         Rng r = task_rng(seed, Stage::precondition, static_cast<std::uint64_t>(i));
+        const Precondition<Classifier>* before = nullptr;
+        if (previous)
+          if (auto j = continued_partition(m.partitions_[k], previous->partitions_, previous->transitions_seen_,
+                                           config_.precondition.reuse_overlap))
+            before = &previous->preconditions_[*j];
         with_context(m.partitions_[k], "precondition", [&] {
           m.preconditions_[k] = learn_precondition(
               transitions, initiation, std::span<const Partition>(m.partitions_).subspan(first, last - first), k - first,
-              classifier_, config_.precondition, r);
+              classifier_, config_.precondition, r, before);
         });
       });
+      for (const auto& p : m.preconditions_) report.preconditions_reused += p.reused_settings();
       report.seconds.precondition = w.seconds();
       if (config_.progress) config_.progress("precondition", report.seconds.precondition);
     }

@@ -31,7 +31,23 @@ struct PreconditionConfig {
   // reference's rule: keep all positives only below `few_positives`, else keep the class ratio.
   bool keep_minority_positives = true;
   Index few_positives = 100;
+  // Settings reuse across builds (the loop rebuilds on data that only grows; discover-plan-act §11.2
+  // and §11.3). When build() is given the previous model, a partition that matches one of it (same
+  // option, `reuse_overlap` of the rows each had in the old data in common) and whose positive and
+  // negative candidates grew by at most `reuse_growth` since its settings were last searched is
+  // fitted with those settings (ReusesSettings: the variables and (C, gamma)), skipping the
+  // selection and the grid. 0 = off (every build searches; the published figures). A partition
+  // that outgrew the bound searches again, so the settings follow the data in steps of that size.
+  double reuse_growth = 0;
+  double reuse_overlap = 0.95;
 };
+
+inline void check_precondition_config(const PreconditionConfig& c) {
+  if (!(c.reuse_growth >= 0) || !std::isfinite(c.reuse_growth))
+    fail("PreconditionConfig: reuse_growth {} must be finite and >= 0", c.reuse_growth);
+  if (!(c.reuse_overlap > 0 && c.reuse_overlap <= 1))
+    fail("PreconditionConfig: reuse_overlap {} must be in (0, 1]", c.reuse_overlap);
+}
 
 // A labelled training set: positives first, then negatives (labels 1, 0).
 struct TrainingSet {
@@ -106,6 +122,14 @@ public:
   }
 
   bool is_always() const { return !classifier_.has_value(); }
+  // Whether the classifier was fitted with a previous build's settings (no search), and the
+  // candidate counts (positives, negatives before the cap) when its settings were last searched.
+  bool reused_settings() const { return reused_; }
+  Index searched_positives() const { return searched_positives_; }
+  Index searched_negatives() const { return searched_negatives_; }
+  void set_search_origin(Index positives, Index negatives, bool reused) {
+    searched_positives_ = positives, searched_negatives_ = negatives, reused_ = reused;
+  }
   // The state variables the classifier reads (sorted); empty for "always".
   const Mask& mask() const { return mask_; }
   const Classifier* classifier() const { return classifier_ ? &*classifier_ : nullptr; }
@@ -129,6 +153,8 @@ private:
   std::optional<Classifier> classifier_;
   Mask mask_;
   Index positives_ = 0, negatives_ = 0;
+  Index searched_positives_ = 0, searched_negatives_ = 0;
+  bool reused_ = false;
 };
 
 // The mask a fitted classifier reads: its features() when it has them, else every variable.
@@ -147,12 +173,44 @@ Mask classifier_mask(const Classifier& c, Index state_dim) {
   return mask;
 }
 
+// The partition of the previous build that `now` continues: among `before` (the previous build's
+// partitions of the same option), the one sharing the most rows with it, if those shared rows are at
+// least `overlap` of its rows and of the rows `now` has among the first `rows_before` (the previous
+// build's data). Rows are compared by index, so the previous data must be a prefix of this data.
+inline std::optional<std::size_t> continued_partition(const Partition& now, std::span<const Partition> before,
+                                                      Index rows_before, double overlap) {
+  const auto rows = now.rows();
+  const auto old_end = std::lower_bound(rows.begin(), rows.end(), rows_before);
+  const auto old_rows = static_cast<double>(old_end - rows.begin());
+  if (old_rows == 0) return std::nullopt;
+  std::optional<std::size_t> best;
+  std::size_t best_shared = 0;
+  for (std::size_t j = 0; j < before.size(); ++j) {
+    if (before[j].option != now.option) continue;
+    const auto theirs = before[j].rows();
+    std::size_t shared = 0;
+    for (auto a = rows.begin(), b = theirs.begin(); a != old_end && b != theirs.end();) {
+      if (*a < *b) ++a;
+      else if (*b < *a) ++b;
+      else ++shared, ++a, ++b;
+    }
+    if (shared > best_shared) best_shared = shared, best = j;
+  }
+  if (!best) return std::nullopt;
+  const auto shared = static_cast<double>(best_shared);
+  if (shared < overlap * old_rows || shared < overlap * static_cast<double>(before[*best].size())) return std::nullopt;
+  return best;
+}
+
 // Learns the precondition of `partitions[which]`; `partitions` are all partitions of its option.
+// `previous`: the precondition of the partition it continues in the previous build (or null); its
+// settings are reused under PreconditionConfig::reuse_growth when the classifier ReusesSettings.
 template <typename Classifier>
   requires ProbabilisticClassifier<Classifier>
 Precondition<Classifier> learn_precondition(const TransitionData& transitions, const InitiationData& initiation,
                                             std::span<const Partition> partitions, std::size_t which,
-                                            const Classifier& prototype, const PreconditionConfig& config, Rng& rng) {
+                                            const Classifier& prototype, const PreconditionConfig& config, Rng& rng,
+                                            const Precondition<Classifier>* previous = nullptr) {
   if (which >= partitions.size()) fail("learn_precondition: partition {} of {}", which, partitions.size());
   const Partition& part = partitions[which];
   if (initiation.state_dim() != transitions.state_dim())
@@ -171,12 +229,26 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
       if (other.option != part.option) fail("learn_precondition: partitions of options {} and {} mixed", part.option, other.option);
       for (Index r : other.rows()) neg.push_back({&starts, r});
     }
-  if (neg.empty()) return Precondition<Classifier>::always(static_cast<Index>(pos.size()));
+  const auto np = static_cast<Index>(pos.size()), nn = static_cast<Index>(neg.size());
+  if (neg.empty()) return Precondition<Classifier>::always(np);
   TrainingSet t = make_training_set(pos, neg, config, rng);
   Classifier c = prototype;
-  c.fit(t.X, t.y, rng);
+  bool reused = false;
+  if constexpr (ReusesSettings<Classifier>) {
+    const double g = 1 + config.reuse_growth;
+    reused = config.reuse_growth > 0 && previous && previous->classifier() &&
+             static_cast<double>(np) <= g * static_cast<double>(previous->searched_positives()) &&
+             static_cast<double>(nn) <= g * static_cast<double>(previous->searched_negatives());
+    if (reused) c.fit_with(previous->classifier()->settings(), t.X, t.y, rng);
+  }
+  if (!reused) c.fit(t.X, t.y, rng);
   Mask mask = classifier_mask(c, transitions.state_dim());
-  return Precondition<Classifier>(std::move(c), std::move(mask), t.positives, t.negatives);
+  Precondition<Classifier> out(std::move(c), std::move(mask), t.positives, t.negatives);
+  if (reused)
+    out.set_search_origin(previous->searched_positives(), previous->searched_negatives(), true);
+  else
+    out.set_search_origin(np, nn, false);
+  return out;
 }
 
 }  // namespace dpa::abstraction

@@ -221,16 +221,20 @@ public:
     // 3. rebuild the model on all data. Too little data (the first cycles) is not an error of the
     // loop: the cycle scores 0 and the next one explores from the reset state.
     plan_.clear();
+    // The last model stays alive through the build: its precondition settings may be reused
+    // (PreconditionConfig::reuse_growth).
+    std::optional<Model> previous = std::move(model_);
     model_.reset();
     {
       detail::Stopwatch w;
       try {
         if (transitions_.empty()) fail("no transition data yet");
-        model_.emplace(abstraction_.build(initiation_, transitions_, rng));
+        model_.emplace(abstraction_.build(initiation_, transitions_, rng, previous ? &*previous : nullptr));
         r.model_built = true;
       } catch (const Error& e) {
         r.model_error = e.what();
       }
+      previous.reset();
       r.seconds.abstraction = w.seconds();
     }
     if (model_) {

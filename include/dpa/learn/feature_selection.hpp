@@ -6,8 +6,10 @@
 #pragma once
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
@@ -278,8 +280,16 @@ public:
 
   const PreconditionSvmConfig& config() const { return config_; }
 
+  // Wall seconds of the last fit's phases, for profiling the precondition stage.
+  struct FitSeconds {
+    double select = 0, conflicts = 0, tune = 0, final = 0;
+  };
+
   // X: the full state (dim x n); y in {0, 1}. rng draws the coarse subsample and Platt's folds.
   void fit(const Points& X, const Labels& y, Rng& rng) {
+    using clock = std::chrono::steady_clock;
+    auto since = [](clock::time_point t0) { return std::chrono::duration<double>(clock::now() - t0).count(); };
+    seconds_ = {};
     Index n_pos, n_neg;
     const auto yy = detail::check_training_set(X, y, "PreconditionSvm::fit", n_pos, n_neg);
     (void)yy;
@@ -291,15 +301,20 @@ public:
     for (int j = 0; j < static_cast<int>(dim_); ++j) all[static_cast<std::size_t>(j)] = j;
 
     features_ = all;
+    auto t0 = clock::now();
     if (config_.select_features && dim_ > 1) {
       // The selection runs on a stratified subsample (the coarse search); the final tuning on all data.
       const auto coarse = subsample_above(X, y, config_.coarse_samples, rng);
       features_ = coarse ? select(coarse->first, coarse->second, all) : select(X, y, all);
     }
+    seconds_.select = since(t0);
+    t0 = clock::now();
     if (config_.resolve_conflicts && dim_ > 1) {
       Rng shuffles(rng());  // one draw, so the later draws do not depend on how many shuffles ran
       features_ = resolve_label_conflicts(X, y, features_, config_.conflicts, shuffles, &conflicts_);
     }
+    seconds_.conflicts = since(t0);
+    t0 = clock::now();
 
     // The grid on a subsample when there is one; the all-data cross-validation then serves only the
     // final fit, which needs its kernel cache and distinct points but no folds.
@@ -311,8 +326,47 @@ public:
                                                 config_.coarse_stride, true, config_.warm_start);
     c_ = choice.c, gamma_ = choice.gamma, cv_score_ = choice.score;
     tune.reset();  // its kernel caches
+    seconds_.tune = since(t0);
+    t0 = clock::now();
     fit_final(cv, X, y, rng);
+    seconds_.final = since(t0);
   }
+
+  // What a fit chose: the variables and (C, gamma).
+  struct Settings {
+    std::vector<int> features;
+    double c = 0, gamma = 0;
+  };
+  Settings settings() const {
+    if (dim_ == 0) fail("PreconditionSvm::settings: called before fit");
+    return {features_, c_, gamma_};
+  }
+  // Fits with settings chosen earlier (by a fit on similar data): no selection and no grid, only
+  // the final model and Platt's sigmoid, which are most of a fit's cost only when the data is
+  // large. The abstraction reuses a partition's settings from the previous cycle this way
+  // (PreconditionConfig::reuse_growth). cv_balanced_accuracy() is then NaN: nothing was scored.
+  void fit_with(const Settings& s, const Points& X, const Labels& y, Rng& rng) {
+    using clock = std::chrono::steady_clock;
+    Index n_pos, n_neg;
+    (void)detail::check_training_set(X, y, "PreconditionSvm::fit_with", n_pos, n_neg);
+    if (std::min(n_pos, n_neg) < 1) fail("PreconditionSvm::fit_with: the training set has a single class");
+    if (s.features.empty()) fail("PreconditionSvm::fit_with: the settings select no variable");
+    for (std::size_t a = 0; a < s.features.size(); ++a)
+      if (s.features[a] < 0 || s.features[a] >= X.rows() || (a > 0 && s.features[a] <= s.features[a - 1]))
+        fail("PreconditionSvm::fit_with: feature {} is not an ascending variable of {}", s.features[a], X.rows());
+    if (!(s.c > 0) || !std::isfinite(s.c) || !(s.gamma > 0) || !std::isfinite(s.gamma))
+      fail("PreconditionSvm::fit_with: C = {} and gamma = {} must be finite and > 0", s.c, s.gamma);
+    const auto t0 = clock::now();
+    seconds_ = {};
+    dim_ = X.rows();
+    conflicts_ = {};
+    features_ = s.features;
+    c_ = s.c, gamma_ = s.gamma, cv_score_ = std::numeric_limits<double>::quiet_NaN();
+    detail::SvmCrossValidation cv(X, y, features_, 0, config_);
+    fit_final(cv, X, y, rng);
+    seconds_.final = std::chrono::duration<double>(clock::now() - t0).count();
+  }
+  const FitSeconds& fit_seconds() const { return seconds_; }
 
   // The selected state variables, ascending.
   const std::vector<int>& features() const { return features_; }
@@ -466,6 +520,7 @@ private:
   std::vector<int> features_;
   ConflictReport conflicts_;
   double c_ = 0, gamma_ = 0, cv_score_ = 0;
+  FitSeconds seconds_;
   RbfSvm svm_;
 };
 

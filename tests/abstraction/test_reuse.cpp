@@ -1,0 +1,137 @@
+// Reusing precondition settings across builds (PreconditionConfig::reuse_growth): the loop rebuilds
+// its model on data that only grows, and a partition that continues one of the previous build's is
+// fitted with that one's variables and (C, gamma) while its data grew by at most the bound.
+#include <dpa/abstraction/abstraction.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <dpa/ppddl/writer.hpp>
+
+#include "corridor.hpp"
+
+namespace {
+using dpa::Index;
+using dpa::abstraction::Partition;
+using dpa::abstraction::PartitionOutcome;
+
+struct Data {
+  dpa::TransitionData td{2};
+  dpa::InitiationData id{2};
+};
+Data corridor(int episodes, std::uint64_t seed = 11) {
+  Data d;
+  dpa::test::Corridor::generate(d.td, d.id, episodes, 20, seed);
+  return d;
+}
+dpa::Abstraction with_growth(double growth) {
+  dpa::AbstractionConfig config;
+  config.precondition.reuse_growth = growth;
+  return dpa::Abstraction(config);
+}
+// The previous build's partition with the same option and index (the corridor's are stable).
+std::size_t same_partition(const dpa::Abstraction::Model& m, const Partition& p) {
+  for (std::size_t j = 0; j < m.partitions().size(); ++j)
+    if (m.partitions()[j].option == p.option && m.partitions()[j].index == p.index) return j;
+  FAIL("no partition of option " << p.option << " index " << p.index);
+  return 0;
+}
+Partition partition_of(dpa::OptionId option, std::vector<Index> rows) {
+  Partition p;
+  p.option = option;
+  p.outcomes.push_back(PartitionOutcome{});
+  p.outcomes[0].rows = std::move(rows);
+  return p;
+}
+}  // namespace
+
+TEST_CASE("reuse: continued_partition matches by shared rows of the old data", "[abstraction][reuse]") {
+  using dpa::abstraction::continued_partition;
+  const std::vector<Partition> before{partition_of(0, {0, 1, 2, 3}), partition_of(0, {4, 5, 6, 7, 8, 9, 10, 11, 12, 13}),
+                                      partition_of(1, {14, 15})};
+  // All old rows of partition 1 plus new rows (>= 20): continues it.
+  CHECK(continued_partition(partition_of(0, {4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 20, 21}), before, 20, 0.95) == 1u);
+  // Half of partition 1: it was split, so nothing continues it.
+  CHECK_FALSE(continued_partition(partition_of(0, {4, 5, 6, 7, 8, 20}), before, 20, 0.95).has_value());
+  // Partitions 0 and 1 merged: neither is most of the new one's old rows.
+  CHECK_FALSE(continued_partition(partition_of(0, {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13}), before, 20, 0.95));
+  // The same rows under another option, and a partition made of new rows only.
+  CHECK_FALSE(continued_partition(partition_of(2, {14, 15}), before, 20, 0.95).has_value());
+  CHECK_FALSE(continued_partition(partition_of(0, {20, 21, 22}), before, 20, 0.95).has_value());
+  // A looser overlap accepts the split one.
+  CHECK(continued_partition(partition_of(0, {4, 5, 6, 7, 8, 20}), before, 20, 0.5) == 1u);
+}
+
+TEST_CASE("reuse: a partition that grew within the bound is fitted with the previous settings", "[abstraction][reuse]") {
+  const Data small = corridor(100), large = corridor(115);
+  // The larger data set begins with the smaller one (one random stream across episodes).
+  REQUIRE(large.td.size() > small.td.size());
+  for (Index r = 0; r < small.td.size(); ++r) REQUIRE(large.td.state(r) == small.td.state(r));
+
+  const auto abstraction = with_growth(0.25);
+  dpa::Rng rng(5);
+  const auto before = abstraction.build(small.id, small.td, rng);
+  CHECK(before.report().preconditions_reused == 0);
+  CHECK(before.transitions_seen() == small.td.size());
+
+  dpa::Rng rng2(6);
+  const auto after = abstraction.build(large.id, large.td, rng2, &before);
+  int reused = 0, learned = 0;
+  for (std::size_t k = 0; k < after.partitions().size(); ++k) {
+    const auto& p = after.precondition(k);
+    if (p.is_always()) continue;
+    ++learned;
+    if (!p.reused_settings()) continue;
+    ++reused;
+    const auto& was = before.precondition(same_partition(before, after.partitions()[k]));
+    CHECK(p.mask() == was.mask());
+    CHECK(p.classifier()->c() == was.classifier()->c());
+    CHECK(p.classifier()->gamma() == was.classifier()->gamma());
+    // The search origin is carried, so the next build measures growth from the search, not from here.
+    CHECK(p.searched_positives() == was.searched_positives());
+    CHECK(p.searched_negatives() == was.searched_negatives());
+    CHECK(p.positives() > was.positives());  // refitted on the new data
+  }
+  REQUIRE(learned > 0);
+  CHECK(reused == learned);  // 15% more episodes: every learned precondition is within 25%
+  CHECK(after.report().preconditions_reused == reused);
+
+  // The same model as a search would give, where it matters: the corridor's actions.
+  dpa::Rng rng3(6);
+  const auto fresh = abstraction.build(large.id, large.td, rng3);
+  CHECK(fresh.report().preconditions_reused == 0);
+  CHECK(after.actions().size() == fresh.actions().size());
+
+  // A bound below the growth searches again.
+  dpa::Rng rng4(6);
+  CHECK(with_growth(0.01).build(large.id, large.td, rng4, &before).report().preconditions_reused == 0);
+}
+
+TEST_CASE("reuse: off by default, and a previous model of other data is an error", "[abstraction][reuse]") {
+  const Data small = corridor(100), large = corridor(115);
+  dpa::Rng rng(5);
+  const auto before = with_growth(0.25).build(small.id, small.td, rng);
+
+  // Off: the previous model is ignored and the text is that of a build without it.
+  const dpa::Abstraction off;
+  dpa::Rng a(6), b(6);
+  const auto with_previous = off.build(large.id, large.td, a, &before);
+  const auto without = off.build(large.id, large.td, b);
+  CHECK(with_previous.report().preconditions_reused == 0);
+  CHECK(dpa::ppddl::to_text(with_previous.domain()) == dpa::ppddl::to_text(without.domain()));
+
+  const Data other = corridor(115, 12);
+  dpa::Rng c(6);
+  CHECK_THROWS_WITH(with_growth(0.25).build(other.id, other.td, c, &before),
+                    Catch::Contains("not the first rows") && Catch::Contains(std::to_string(small.td.size())));
+  // Less data than the previous model's is not a continuation either.
+  const Data fewer = corridor(50);
+  dpa::Rng d(6);
+  CHECK_THROWS_WITH(with_growth(0.25).build(fewer.id, fewer.td, d, &before), Catch::Contains("not the first rows"));
+
+  dpa::AbstractionConfig bad;
+  bad.precondition.reuse_growth = -0.5;
+  CHECK_THROWS_WITH(dpa::Abstraction(bad), Catch::Contains("reuse_growth -0.5"));
+  bad.precondition.reuse_growth = 0.2;
+  bad.precondition.reuse_overlap = 0;
+  CHECK_THROWS_WITH(dpa::Abstraction(bad), Catch::Contains("reuse_overlap 0"));
+}
