@@ -50,6 +50,12 @@ if(DPA_BUILD_TESTS)
   dpa_expect_refusal("zero trials" "trials" experiment --trials 0 --cycles 1 --out ${out})
   dpa_expect_refusal("a missing folder to compare" "bad-input/none: does not exist"
                      compare ${dpa_bad_input_out}/none ${dpa_bad_input_out}/none)
+  # abstract: --previous without the growth bound it is for.
+  add_test(NAME "examples: abstract refuses --previous without --reuse-settings"
+           COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:abstract>
+                   "-DARGS=${dpa_bad_input_out}-file;${dpa_bad_input_out}-file;--out;${out};--previous;${dpa_bad_input_out}-file;${dpa_bad_input_out}-file"
+                   "-DEXPECT=--previous needs --reuse-settings" -DOUT=${out} -DCLEAN_OUT=1
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_failure.cmake)
   # run's trace of the check runs, its saved data and its replay pictures agree with what it reports.
   add_test(NAME "examples: treasure_game run writes check-run traces, the data and replay pictures that agree with its report"
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/run-outputs

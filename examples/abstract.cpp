@@ -3,6 +3,10 @@
 // mean and spread; operators with partition and probabilities), optionally SVG pictures of symbols.
 //   abstract transitions.csv initiation.csv --out DIR [--seed N] [--threads N]
 //            [--option-names a,b,...] [--domain-name NAME] [--svg DIR] [--svg-vars i,j]
+//            [--split-gap G] [--symbol-coverage C] [--resolve-conflicts] [--require-support]
+//            [--previous T.csv I.csv --reuse-settings G]
+// --previous builds first on an earlier, shorter recording of the same data (what the loop had a
+// cycle before) and then reuses its precondition settings, to measure PreconditionConfig::reuse_growth.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -10,6 +14,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -90,6 +95,9 @@ int main(int argc, char** argv) {
   int threads = 0;
   std::vector<std::string> option_names;
   std::vector<int> svg_vars{0, 1};
+  std::vector<std::string> previous;
+  double split_gap = 0, symbol_coverage = 0, reuse_settings = 0;
+  bool resolve_conflicts = false, require_support = false;
   app.add_option("transitions", transitions_path, "transitions CSV")->required()->check(CLI::ExistingFile);
   app.add_option("initiation", initiation_path, "initiation CSV")->required()->check(CLI::ExistingFile);
   app.add_option("--out", out_dir, "output folder (domain.ppddl, problem.ppddl, model.txt)")->required();
@@ -99,7 +107,21 @@ int main(int argc, char** argv) {
   app.add_option("--domain-name", domain_name, "the PPDDL domain name");
   app.add_option("--svg", svg_dir, "write a picture of each symbol's samples (and symbols.svg with all) here");
   app.add_option("--svg-vars", svg_vars, "the two state variables of the pictures")->delimiter(',')->expected(2);
+  app.add_option("--split-gap", split_gap, "cut effect clusters whose start regions end this far apart (0 = off)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--symbol-coverage", symbol_coverage, "a candidate joins a symbol holding in this share of its samples (0 = off)")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_flag("--resolve-conflicts", resolve_conflicts, "add precondition variables that resolve label conflicts");
+  app.add_flag("--require-support", require_support, "a precondition symbol must hold in one of its partition's start states");
+  app.add_option("--previous", previous, "transitions and initiation CSV of an earlier prefix of the same data")
+      ->expected(2)->check(CLI::ExistingFile);
+  app.add_option("--reuse-settings", reuse_settings, "with --previous: reuse precondition settings within this growth")
+      ->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
+  if (!previous.empty() && !(reuse_settings > 0)) {
+    std::fprintf(stderr, "abstract: --previous needs --reuse-settings G > 0 (the growth within which settings are reused)\n");
+    return 1;
+  }
 
 #ifdef _OPENMP
   if (threads > 0) omp_set_num_threads(threads);  // the learners' own parallel loops too
@@ -113,6 +135,10 @@ int main(int argc, char** argv) {
     config.threads = threads;
     config.domain_name = domain_name;
     config.option_names = option_names;
+    config.partition.split_gap = split_gap;
+    config.symbols.min_coverage = symbol_coverage;
+    config.grounding.require_support = require_support;
+    config.precondition.reuse_growth = reuse_settings;
     // CPU seconds next to wall seconds: on a shared machine the wall time says little about the work.
     std::clock_t cpu_mark = std::clock();
     config.progress = [&cpu_mark](std::string_view stage, double s) {
@@ -121,8 +147,20 @@ int main(int argc, char** argv) {
       cpu_mark = now;
       std::fflush(stdout);
     };
+    dpa::learn::PreconditionSvmConfig svm;
+    svm.resolve_conflicts = resolve_conflicts;
+    const dpa::Abstraction abstraction(config, dpa::learn::PreconditionSvm(svm));
+    std::optional<Model> before;
+    if (!previous.empty()) {
+      const auto old = dpa::csv::read_dataset(previous[0], previous[1]);
+      dpa::Rng old_rng(seed);
+      fmt::print("previous build on {} transitions:\n", old.transitions.size());
+      before.emplace(abstraction.build(old.initiation, old.transitions, old_rng));
+      fmt::print("this build:\n");
+    }
     dpa::Rng rng(seed);
-    const auto model = dpa::Abstraction(config).build(data.initiation, data.transitions, rng);
+    const auto model = abstraction.build(data.initiation, data.transitions, rng, before ? &*before : nullptr);
+    before.reset();
     const auto& r = model.report();
 
     std::filesystem::create_directories(out_dir);
@@ -141,6 +179,10 @@ int main(int argc, char** argv) {
                  "dropped); {} tiny pieces ({} attached)\n",
                  ps.empty_mask_rows, ps.noise_rows, ps.noise_attached, ps.noise_grouped, ps.noise_dropped, ps.tiny_pieces,
                  ps.tiny_attached);
+    if (ps.effect_splits) fmt::print("partitioning: {} effect clusters cut by the split gap\n", ps.effect_splits);
+    if (!previous.empty())
+      fmt::print("preconditions: {} of {} fitted with the previous build's settings\n", r.preconditions_reused,
+                 model.partitions().size());
     fmt::print("grounding: {} candidate symbols, {} pruned, {} conjunctions scored{}\n", r.grounding.candidates,
                r.grounding.pruned, r.grounding.scored,
                r.partitions_with_beam.empty() ? "" : fmt::format(", beam search in {} partitions", r.partitions_with_beam.size()));
