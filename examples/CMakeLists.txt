@@ -48,6 +48,8 @@ if(DPA_BUILD_TESTS)
   dpa_expect_refusal("an unknown domain in a grid" "unknown domain '9'" experiment --domains 9 --trials 1 --cycles 1 --out ${out})
   dpa_expect_refusal("an unknown strategy in a grid" "unknown strategy 'XX'" experiment --strategies XX --trials 1 --cycles 1 --out ${out})
   dpa_expect_refusal("zero trials" "trials" experiment --trials 0 --cycles 1 --out ${out})
+  dpa_expect_refusal("--reuse-sigmoid without --reuse-settings" "--reuse-sigmoid needs --reuse-settings"
+                     run --domain 1 --strategy DB --reuse-sigmoid --out ${out})
   dpa_expect_refusal("a missing folder to compare" "bad-input/none: does not exist"
                      compare ${dpa_bad_input_out}/none ${dpa_bad_input_out}/none)
   # abstract: --previous without the growth bound it is for.

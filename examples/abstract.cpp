@@ -4,7 +4,7 @@
 //   abstract transitions.csv initiation.csv --out DIR [--seed N] [--threads N]
 //            [--option-names a,b,...] [--domain-name NAME] [--svg DIR] [--svg-vars i,j]
 //            [--split-gap G] [--symbol-coverage C] [--resolve-conflicts] [--require-support]
-//            [--previous T.csv I.csv --reuse-settings G]
+//            [--previous T.csv I.csv --reuse-settings G [--reuse-sigmoid]]
 // --previous builds first on an earlier, shorter recording of the same data (what the loop had a
 // cycle before) and then reuses its precondition settings, to measure PreconditionConfig::reuse_growth.
 #include <algorithm>
@@ -29,6 +29,8 @@
 #include <dpa/abstraction/describe.hpp>
 #include <dpa/core/csv.hpp>
 #include <dpa/ppddl/writer.hpp>
+
+#include "model_rules.hpp"
 
 namespace {
 
@@ -96,8 +98,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> option_names;
   std::vector<int> svg_vars{0, 1};
   std::vector<std::string> previous;
-  double split_gap = 0, symbol_coverage = 0, reuse_settings = 0;
-  bool resolve_conflicts = false, require_support = false;
+  dpa_examples::ModelRules rules;
   app.add_option("transitions", transitions_path, "transitions CSV")->required()->check(CLI::ExistingFile);
   app.add_option("initiation", initiation_path, "initiation CSV")->required()->check(CLI::ExistingFile);
   app.add_option("--out", out_dir, "output folder (domain.ppddl, problem.ppddl, model.txt)")->required();
@@ -107,18 +108,11 @@ int main(int argc, char** argv) {
   app.add_option("--domain-name", domain_name, "the PPDDL domain name");
   app.add_option("--svg", svg_dir, "write a picture of each symbol's samples (and symbols.svg with all) here");
   app.add_option("--svg-vars", svg_vars, "the two state variables of the pictures")->delimiter(',')->expected(2);
-  app.add_option("--split-gap", split_gap, "cut effect clusters whose start regions end this far apart (0 = off)")
-      ->check(CLI::NonNegativeNumber);
-  app.add_option("--symbol-coverage", symbol_coverage, "a candidate joins a symbol holding in this share of its samples (0 = off)")
-      ->check(CLI::Range(0.0, 1.0));
-  app.add_flag("--resolve-conflicts", resolve_conflicts, "add precondition variables that resolve label conflicts");
-  app.add_flag("--require-support", require_support, "a precondition symbol must hold in one of its partition's start states");
+  rules.add_options(app);
   app.add_option("--previous", previous, "transitions and initiation CSV of an earlier prefix of the same data")
       ->expected(2)->check(CLI::ExistingFile);
-  app.add_option("--reuse-settings", reuse_settings, "with --previous: reuse precondition settings within this growth")
-      ->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
-  if (!previous.empty() && !(reuse_settings > 0)) {
+  if (!previous.empty() && !(rules.reuse_settings > 0)) {
     std::fprintf(stderr, "abstract: --previous needs --reuse-settings G > 0 (the growth within which settings are reused)\n");
     return 1;
   }
@@ -135,10 +129,6 @@ int main(int argc, char** argv) {
     config.threads = threads;
     config.domain_name = domain_name;
     config.option_names = option_names;
-    config.partition.split_gap = split_gap;
-    config.symbols.min_coverage = symbol_coverage;
-    config.grounding.require_support = require_support;
-    config.precondition.reuse_growth = reuse_settings;
     // CPU seconds next to wall seconds: on a shared machine the wall time says little about the work.
     std::clock_t cpu_mark = std::clock();
     config.progress = [&cpu_mark](std::string_view stage, double s) {
@@ -148,7 +138,7 @@ int main(int argc, char** argv) {
       std::fflush(stdout);
     };
     dpa::learn::PreconditionSvmConfig svm;
-    svm.resolve_conflicts = resolve_conflicts;
+    rules.apply(config, svm);
     const dpa::Abstraction abstraction(config, dpa::learn::PreconditionSvm(svm));
     std::optional<Model> before;
     if (!previous.empty()) {

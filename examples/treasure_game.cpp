@@ -35,6 +35,7 @@
 #include <dpa/ppddl/writer.hpp>
 
 #include "dpa_build_revision.hpp"  // DPA_BUILD_REVISION, generated at build time
+#include "model_rules.hpp"
 
 namespace fs = std::filesystem;
 namespace tg = dpa::envs::treasure_game;
@@ -68,14 +69,11 @@ struct Protocol {
   int replan_runs = 20;
   int target_attempts = 21;
   double sigma = 0.1;
-  bool resolve_conflicts = false;  // PreconditionSvmConfig::resolve_conflicts
-  bool require_support = false;    // GroundingConfig::require_support, in the model and the goal translation
+  // The abstraction's opt-in rules; require_support also applies to the goal translation.
+  dpa_examples::ModelRules model;
   int goal_states = 5;  // DiscoverPlanActConfig::goal_translation_states (0 = the reference: classifier only)
   bool narrow_goal = false;  // DiscoverPlanActConfig::narrow_model_goal
   bool producible_targets = false;  // StateToSymbolsConfig::producible_only (targets and translated goals)
-  double symbol_coverage = 0;  // SymbolConfig::min_coverage (0 = the reference's duplicate test)
-  double split_gap = 0;        // PartitionConfig::split_gap (0 = off, the reference)
-  double reuse_settings = 0;   // PreconditionConfig::reuse_growth (0 = off: every cycle searches)
   int abstraction_threads = 0;  // 0 = OpenMP's default
 
   int steps_for(int domain) const { return dpa_steps > 0 ? dpa_steps : tg::paper_dpa_steps[domain - 1]; }
@@ -84,15 +82,16 @@ struct Protocol {
     // The opt-in rules are named only when on. Grids measured before the goal-state translation
     // existed have no goal_states entry, so they are not resumed with it (their cycles had none).
     return fmt::format("dpa_eps={} dpa_steps={} d_eps={} d_steps={} check_runs={} replan_runs={} target_attempts={} "
-                       "sigma={} planner=astar-hmax-most-likely{}{}{}{}{}{}{}{}",
+                       "sigma={} planner=astar-hmax-most-likely{}{}{}{}{}{}{}{}{}",
                        dpa_eps, dpa_steps > 0 ? std::to_string(dpa_steps) : "paper", d_eps, d_steps, check_runs,
-                       replan_runs, target_attempts, sigma, resolve_conflicts ? " resolve_conflicts" : "",
-                       require_support ? " require_support" : "",
+                       replan_runs, target_attempts, sigma, model.resolve_conflicts ? " resolve_conflicts" : "",
+                       model.require_support ? " require_support" : "",
                        goal_states > 0 ? fmt::format(" goal_states={}", goal_states) : "",
                        narrow_goal ? " narrow_goal" : "", producible_targets ? " producible_targets" : "",
-                       symbol_coverage > 0 ? fmt::format(" symbol_coverage={}", symbol_coverage) : "",
-                       split_gap > 0 ? fmt::format(" split_gap={}", split_gap) : "",
-                       reuse_settings > 0 ? fmt::format(" reuse_settings={}", reuse_settings) : "");
+                       model.symbol_coverage > 0 ? fmt::format(" symbol_coverage={}", model.symbol_coverage) : "",
+                       model.split_gap > 0 ? fmt::format(" split_gap={}", model.split_gap) : "",
+                       model.reuse_settings > 0 ? fmt::format(" reuse_settings={}", model.reuse_settings) : "",
+                       model.reuse_sigmoid ? " reuse_sigmoid" : "");
   }
 };
 
@@ -105,7 +104,7 @@ dpa::agent::DiscoverPlanActConfig loop_config(const Protocol& p, int domain_step
   c.check_runs = p.check_runs;
   c.replan_runs = p.replan_runs;
   c.target_attempts = p.target_attempts;
-  c.translation.search.require_support = p.require_support;
+  c.translation.search.require_support = p.model.require_support;
   c.goal_translation_states = p.goal_states;
   c.narrow_model_goal = p.narrow_goal;
   c.translation.producible_only = p.producible_targets;
@@ -115,12 +114,8 @@ dpa::agent::DiscoverPlanActConfig loop_config(const Protocol& p, int domain_step
 TgAbstraction make_abstraction(const Protocol& p) {
   dpa::AbstractionConfig config;
   config.threads = p.abstraction_threads;
-  config.grounding.require_support = p.require_support;
-  config.symbols.min_coverage = p.symbol_coverage;
-  config.partition.split_gap = p.split_gap;
-  config.precondition.reuse_growth = p.reuse_settings;
   dpa::learn::PreconditionSvmConfig svm;
-  svm.resolve_conflicts = p.resolve_conflicts;
+  p.model.apply(config, svm);
   return TgAbstraction(config, dpa::learn::PreconditionSvm(svm));
 }
 
@@ -165,6 +160,9 @@ void check_protocol(const Protocol& p, int cycles) {
               p.dpa_steps, p.d_eps, p.d_steps);
   if (!(p.sigma >= 0)) dpa::fail("--sigma {}: must be >= 0", p.sigma);
   if (p.goal_states < 0) dpa::fail("--goal-states {}: must be >= 0", p.goal_states);
+  if (p.model.reuse_sigmoid && !(p.model.reuse_settings > 0))
+    dpa::fail("--reuse-sigmoid needs --reuse-settings G > 0 (it keeps the sigmoid of a reused precondition)");
+  (void)make_abstraction(p);  // the library's own checks of the settings, before any file is written
 }
 
 // Creates the folder and proves it is writable before any work starts (a failure after an hour of
@@ -621,25 +619,11 @@ int main(int argc, char** argv) {
     cmd->add_option("--check-runs", p.check_runs, "open-loop executions of the task plan per cycle");
     cmd->add_option("--replan-runs", p.replan_runs, "closed-loop (replanning) executions per cycle");
     cmd->add_option("--sigma", p.sigma, "distance babbling noise per dimension");
-    cmd->add_flag("--resolve-conflicts", p.resolve_conflicts,
-                  "add precondition variables that resolve label conflicts (off by default)");
-    cmd->add_flag("--require-support", p.require_support,
-                  "a precondition symbol must hold in one of its partition's start states (off by default)");
+    p.model.add_options(*cmd);
     cmd->add_flag("--narrow-goal", p.narrow_goal,
                   "narrow the model's goal symbols with the end states that were not goals (off by default)");
     cmd->add_flag("--producible-targets", p.producible_targets,
                   "translate targets and goal states only into symbols the model can make true (off by default)");
-    cmd->add_option("--symbol-coverage", p.symbol_coverage,
-                    "a candidate symbol joins an existing one only if that one holds in this fraction of its "
-                    "samples (0 = off, the reference's test)")
-        ->check(CLI::Range(0.0, 1.0));
-    cmd->add_option("--split-gap", p.split_gap,
-                    "cut an effect cluster where its start regions end more than this far apart (0 = off)")
-        ->check(CLI::NonNegativeNumber);
-    cmd->add_option("--reuse-settings", p.reuse_settings,
-                    "fit a precondition with last cycle's variables and (C, gamma) while its data grew by at "
-                    "most this fraction since they were searched (0 = off, search every cycle)")
-        ->check(CLI::NonNegativeNumber);
     cmd->add_option("--goal-states", p.goal_states,
                     "without goal symbols from the model, translate up to this many goal states (0 = off)");
   };

@@ -104,6 +104,28 @@ TEST_CASE("reuse: a partition that grew within the bound is fitted with the prev
   // A bound below the growth searches again.
   dpa::Rng rng4(6);
   CHECK(with_growth(0.01).build(large.id, large.td, rng4, &before).report().preconditions_reused == 0);
+
+  // With reuse_sigmoid a reused precondition keeps the previous calibration too; without it the
+  // sigmoid is refitted on the new data's folds and differs.
+  auto config = dpa::AbstractionConfig{};
+  config.precondition.reuse_growth = 0.25;
+  config.precondition.reuse_sigmoid = true;
+  dpa::Rng rng5(6);
+  const auto kept = dpa::Abstraction(config).build(large.id, large.td, rng5, &before);
+  CHECK(kept.report().preconditions_reused == reused);
+  int same_sigmoid = 0, refitted_same = 0;
+  for (std::size_t k = 0; k < kept.partitions().size(); ++k) {
+    const auto& p = kept.precondition(k);
+    if (!p.reused_settings()) continue;
+    const auto was = before.precondition(same_partition(before, kept.partitions()[k])).classifier()->calibrated_settings();
+    const auto now = p.classifier()->calibrated_settings();
+    same_sigmoid += now.platt_a == was.platt_a && now.platt_b == was.platt_b;
+    const auto refit = after.precondition(k).classifier()->calibrated_settings();
+    refitted_same += refit.platt_a == was.platt_a && refit.platt_b == was.platt_b;
+  }
+  CHECK(same_sigmoid == reused);
+  CHECK(refitted_same == 0);
+  CHECK(kept.actions().size() == fresh.actions().size());
 }
 
 TEST_CASE("reuse: off by default, and a previous model of other data is an error", "[abstraction][reuse]") {
@@ -134,4 +156,7 @@ TEST_CASE("reuse: off by default, and a previous model of other data is an error
   bad.precondition.reuse_growth = 0.2;
   bad.precondition.reuse_overlap = 0;
   CHECK_THROWS_WITH(dpa::Abstraction(bad), Catch::Contains("reuse_overlap 0"));
+  dpa::AbstractionConfig sigmoid_only;
+  sigmoid_only.precondition.reuse_sigmoid = true;
+  CHECK_THROWS_WITH(dpa::Abstraction(sigmoid_only), Catch::Contains("reuse_sigmoid needs reuse_growth"));
 }

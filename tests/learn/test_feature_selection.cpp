@@ -167,8 +167,29 @@ TEST_CASE("PreconditionSvm::fit_with reuses settings on more data without search
   for (Index k = 0; k < 400; ++k) right += (p(k) > 0.5) == (t(k) == 1);
   CHECK(right / 400 > 0.95);
 
+  // Keeping the calibration too: the sigmoid is the searched fit's and no fold is drawn, so the
+  // random stream is left where it was; the refitted SVM still classifies fresh states.
+  const auto calibrated = searched.calibrated_settings();
+  REQUIRE(std::isfinite(calibrated.platt_a));
+  REQUIRE(std::isfinite(calibrated.platt_b));
+  CHECK(std::isnan(s.platt_a));  // settings() alone leaves the sigmoid to be fitted
+  PreconditionSvm kept({.coarse_samples = 400});
+  dpa::Rng rng3(1), untouched(1);
+  kept.fit_with(calibrated, X2, y2, rng3);
+  CHECK(rng3() == untouched());
+  CHECK(kept.calibrated_settings().platt_a == calibrated.platt_a);
+  CHECK(kept.calibrated_settings().platt_b == calibrated.platt_b);
+  CHECK(reused.calibrated_settings().platt_a != calibrated.platt_a);  // refitted on folds
+  const Eigen::VectorXd pk = kept.probabilities(T);
+  double right_kept = 0;
+  for (Index k = 0; k < 400; ++k) right_kept += (pk(k) > 0.5) == (t(k) == 1);
+  CHECK(right_kept / 400 > 0.95);
+
   // Settings that do not fit the data are refused, naming the fault.
   PreconditionSvm bad;
+  auto half_sigmoid = calibrated;
+  half_sigmoid.platt_b = std::numeric_limits<double>::quiet_NaN();
+  CHECK_THROWS_WITH(bad.fit_with(half_sigmoid, X, y, rng), Catch::Contains("must both be finite"));
   CHECK_THROWS_WITH(bad.fit_with({{0, 7}, 1, 4}, X, y, rng), Catch::Contains("feature 7"));
   CHECK_THROWS_WITH(bad.fit_with({{2, 0}, 1, 4}, X, y, rng), Catch::Contains("ascending"));
   CHECK_THROWS_WITH(bad.fit_with({{}, 1, 4}, X, y, rng), Catch::Contains("no variable"));

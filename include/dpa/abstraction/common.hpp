@@ -117,6 +117,12 @@ concept ReusesSettings = requires(const C& c, C& m, const Points& X, const Label
   c.settings();
   m.fit_with(c.settings(), X, y, rng);
 };
+// ... and whose settings can carry the fitted probability calibration too
+// (PreconditionConfig::reuse_sigmoid).
+template <typename C>
+concept ReusesCalibration = ReusesSettings<C> && requires(const C& c, C& m, const Points& X, const Labels& y, Rng& rng) {
+  m.fit_with(c.calibrated_settings(), X, y, rng);
+};
 
 // Wall-clock seconds since construction, for the per-stage timings.
 class Stopwatch {

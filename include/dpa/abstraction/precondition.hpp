@@ -40,6 +40,10 @@ struct PreconditionConfig {
   // that outgrew the bound searches again, so the settings follow the data in steps of that size.
   double reuse_growth = 0;
   double reuse_overlap = 0.95;
+  // With reuse, keep the previous fit's probability calibration as well (ReusesCalibration: Platt's
+  // sigmoid), so that a reused fit is one SMO solve on the current data instead of six. Off by
+  // default: the decision values of the refitted SVM are calibrated by a sigmoid of older data.
+  bool reuse_sigmoid = false;
 };
 
 inline void check_precondition_config(const PreconditionConfig& c) {
@@ -47,6 +51,8 @@ inline void check_precondition_config(const PreconditionConfig& c) {
     fail("PreconditionConfig: reuse_growth {} must be finite and >= 0", c.reuse_growth);
   if (!(c.reuse_overlap > 0 && c.reuse_overlap <= 1))
     fail("PreconditionConfig: reuse_overlap {} must be in (0, 1]", c.reuse_overlap);
+  if (c.reuse_sigmoid && !(c.reuse_growth > 0))
+    fail("PreconditionConfig: reuse_sigmoid needs reuse_growth > 0 (nothing is reused without it)");
 }
 
 // A labelled training set: positives first, then negatives (labels 1, 0).
@@ -239,7 +245,14 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
     reused = config.reuse_growth > 0 && previous && previous->classifier() &&
              static_cast<double>(np) <= g * static_cast<double>(previous->searched_positives()) &&
              static_cast<double>(nn) <= g * static_cast<double>(previous->searched_negatives());
-    if (reused) c.fit_with(previous->classifier()->settings(), t.X, t.y, rng);
+    if (reused) {
+      if constexpr (ReusesCalibration<Classifier>) {
+        if (config.reuse_sigmoid) c.fit_with(previous->classifier()->calibrated_settings(), t.X, t.y, rng);
+        else c.fit_with(previous->classifier()->settings(), t.X, t.y, rng);
+      } else {
+        c.fit_with(previous->classifier()->settings(), t.X, t.y, rng);
+      }
+    }
   }
   if (!reused) c.fit(t.X, t.y, rng);
   Mask mask = classifier_mask(c, transitions.state_dim());

@@ -332,19 +332,28 @@ public:
     seconds_.final = since(t0);
   }
 
-  // What a fit chose: the variables and (C, gamma).
+  // What a fit chose: the variables and (C, gamma), and Platt's sigmoid f -> 1 / (1 + exp(A f + B))
+  // when it is to be kept (NaN: fit_with fits a new one on cross-validation folds).
   struct Settings {
     std::vector<int> features;
     double c = 0, gamma = 0;
+    double platt_a = std::numeric_limits<double>::quiet_NaN(), platt_b = std::numeric_limits<double>::quiet_NaN();
   };
   Settings settings() const {
     if (dim_ == 0) fail("PreconditionSvm::settings: called before fit");
     return {features_, c_, gamma_};
   }
+  // The same with the fitted sigmoid, for a refit that keeps the calibration as well.
+  Settings calibrated_settings() const {
+    Settings s = settings();
+    s.platt_a = svm_.platt_a(), s.platt_b = svm_.platt_b();
+    return s;
+  }
   // Fits with settings chosen earlier (by a fit on similar data): no selection and no grid, only
-  // the final model and Platt's sigmoid, which are most of a fit's cost only when the data is
-  // large. The abstraction reuses a partition's settings from the previous cycle this way
-  // (PreconditionConfig::reuse_growth). cv_balanced_accuracy() is then NaN: nothing was scored.
+  // the final model and, unless the settings carry one, Platt's sigmoid on platt_folds folds (five
+  // more SMO solves, most of a large fit's cost). The abstraction reuses a partition's settings
+  // from the previous cycle this way (PreconditionConfig::reuse_growth, reuse_sigmoid).
+  // cv_balanced_accuracy() is then NaN: nothing was scored.
   void fit_with(const Settings& s, const Points& X, const Labels& y, Rng& rng) {
     using clock = std::chrono::steady_clock;
     Index n_pos, n_neg;
@@ -356,6 +365,10 @@ public:
         fail("PreconditionSvm::fit_with: feature {} is not an ascending variable of {}", s.features[a], X.rows());
     if (!(s.c > 0) || !std::isfinite(s.c) || !(s.gamma > 0) || !std::isfinite(s.gamma))
       fail("PreconditionSvm::fit_with: C = {} and gamma = {} must be finite and > 0", s.c, s.gamma);
+    const bool keep_sigmoid = !std::isnan(s.platt_a) || !std::isnan(s.platt_b);
+    if (keep_sigmoid && !(std::isfinite(s.platt_a) && std::isfinite(s.platt_b)))
+      fail("PreconditionSvm::fit_with: Platt's sigmoid A = {}, B = {} must both be finite (or both NaN: fit one)",
+           s.platt_a, s.platt_b);
     const auto t0 = clock::now();
     seconds_ = {};
     dim_ = X.rows();
@@ -363,7 +376,8 @@ public:
     features_ = s.features;
     c_ = s.c, gamma_ = s.gamma, cv_score_ = std::numeric_limits<double>::quiet_NaN();
     detail::SvmCrossValidation cv(X, y, features_, 0, config_);
-    fit_final(cv, X, y, rng);
+    if (keep_sigmoid) fit_final(cv, X, y, rng, std::pair{s.platt_a, s.platt_b});
+    else fit_final(cv, X, y, rng);
     seconds_.final = std::chrono::duration<double>(clock::now() - t0).count();
   }
   const FitSeconds& fit_seconds() const { return seconds_; }
@@ -480,15 +494,26 @@ private:
   }
 
   // The final model on all data at (c_, gamma_), on distinct points, with Platt's sigmoid from
-  // platt_folds folds of a permutation drawn from rng.
-  void fit_final(detail::SvmCrossValidation& cv, const Points& X, const Labels& y, Rng& rng) {
+  // platt_folds folds of a permutation drawn from rng, or the given one (rng is then not drawn from).
+  void fit_final(detail::SvmCrossValidation& cv, const Points& X, const Labels& y, Rng& rng,
+                 std::optional<std::pair<double, double>> sigmoid = std::nullopt) {
     const Index n = X.cols();
     detail::KernelCache& K = cv.kernel(gamma_);
     std::vector<Index> cols(static_cast<std::size_t>(n));
     for (Index i = 0; i < n; ++i) cols[static_cast<std::size_t>(i)] = i;
     const auto everything = cv.entries(cols);
     const detail::SubModel model = cv.train(K, everything, c_);
+    if (!sigmoid) sigmoid = platt_on_folds(cv, K, y, rng);
+    svm_ = RbfSvm({.c = c_, .gamma = gamma_, .platt_folds = config_.platt_folds, .cache_mb = config_.cache_mb});
+    const double wp = double(n) / (2.0 * everything.n_pos), wn = double(n) / (2.0 * everything.n_neg);
+    svm_.set_model(cv.distinct_points(), model, c_ * wp, c_ * wn);
+    svm_.set_sigmoid(sigmoid->first, sigmoid->second);
+  }
 
+  // Platt's sigmoid fitted on out-of-fold decision values.
+  std::pair<double, double> platt_on_folds(detail::SvmCrossValidation& cv, detail::KernelCache& K, const Labels& y,
+                                           Rng& rng) {
+    const Index n = y.size();
     std::vector<std::size_t> perm(static_cast<std::size_t>(n));
     for (std::size_t i = 0; i < perm.size(); ++i) perm[i] = i;
     dpa::shuffle(perm, rng);
@@ -508,11 +533,7 @@ private:
     std::vector<std::int8_t> labels(static_cast<std::size_t>(n));
     for (Index i = 0; i < n; ++i) labels[static_cast<std::size_t>(i)] = y(i) == 1 ? 1 : -1;
     const auto [A, B] = detail::fit_sigmoid(dec, labels);
-
-    svm_ = RbfSvm({.c = c_, .gamma = gamma_, .platt_folds = config_.platt_folds, .cache_mb = config_.cache_mb});
-    const double wp = double(n) / (2.0 * everything.n_pos), wn = double(n) / (2.0 * everything.n_neg);
-    svm_.set_model(cv.distinct_points(), model, c_ * wp, c_ * wn);
-    svm_.set_sigmoid(A, B);
+    return {A, B};
   }
 
   PreconditionSvmConfig config_;
