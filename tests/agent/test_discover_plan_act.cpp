@@ -5,6 +5,8 @@
 
 #include <catch2/catch.hpp>
 
+#include <memory>
+
 #include <dpa/learn/dbscan.hpp>
 #include <dpa/learn/kde.hpp>
 
@@ -238,6 +240,57 @@ TEST_CASE("narrow_model_goal keeps the model's goal symbols, adds only what rule
     had_goal = had_goal || !on[k].model_goal.empty();
   }
   CHECK(had_goal);
+}
+
+namespace {
+// The built-in planner, counting the searches it is asked for.
+struct CountingPlanner {
+  dpa::planning::DeterminizedAStar inner;
+  std::shared_ptr<int> calls = std::make_shared<int>(0);
+  std::optional<dpa::planning::Plan> solve(const dpa::planning::Task& t, const dpa::planning::SearchBudget& b) {
+    ++*calls;
+    return inner.solve(t, b);
+  }
+  std::optional<dpa::planning::Plan> solve_from(const dpa::planning::Task& t, const dpa::planning::StateBits& s,
+                                                const dpa::planning::SearchBudget& b) {
+    ++*calls;
+    return inner.solve_from(t, s, b);
+  }
+  const dpa::planning::SearchStats& last_stats() const { return inner.last_stats(); }
+};
+}  // namespace
+
+TEST_CASE("The closed-loop check searches once per observed state and scores as without the memo", "[dpa]") {
+  using CountingLoop = dpa::agent::DiscoverPlanActType<SwitchCorridor, KnnAbstraction, CountingPlanner,
+                                                       dpa::agent::DistanceGoalBabbling>;
+  auto run = [](bool memoize, int& calls) {
+    auto config = small_config();
+    config.memoize_replans = memoize;
+    config.replan_runs = 20;
+    CountingPlanner planner;
+    CountingLoop loop(SwitchCorridor{}, KnnAbstraction{}, planner, dpa::agent::DistanceGoalBabbling{}, config, knn1());
+    dpa::Rng rng(17);
+    auto reports = loop.run(6, rng);
+    calls = *planner.calls;
+    return reports;
+  };
+  int with_memo = 0, without = 0;
+  const auto a = run(true, with_memo), b = run(false, without);
+  REQUIRE(a.size() == b.size());
+  double replans = 0;
+  for (std::size_t c = 0; c < a.size(); ++c) {
+    INFO("cycle " << c + 1);
+    CHECK(a[c].replan_runs == b[c].replan_runs);
+    CHECK(a[c].replan_successes == b[c].replan_successes);
+    CHECK(a[c].mean_replans == b[c].mean_replans);
+    CHECK(a[c].check_successes == b[c].check_successes);
+    CHECK(a[c].transitions == b[c].transitions);
+    replans += a[c].mean_replans * a[c].replan_runs;
+  }
+  INFO("replans " << replans << ", searches with the memo " << with_memo << ", without " << without);
+  REQUIRE(replans > 0);
+  CHECK(without - with_memo > 0);
+  CHECK(without - with_memo < replans);  // each distinct observed state is still searched once
 }
 
 TEST_CASE("Action babbling never plans an exploration plan; the loop is reproducible", "[dpa]") {

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <optional>
 #include <string>
 #include <type_traits>
@@ -55,6 +56,13 @@ struct DiscoverPlanActConfig {
   // symbols (see replan_run); 0 runs switches it off.
   int replan_runs = 20;
   int max_replans = 20;  // per run
+  // The closed-loop check searches once per observed symbolic state and reuses that answer in
+  // later runs of the same cycle: its 20 runs meet the same states again and again, and a search
+  // that finds nothing spends its whole expansion budget (on a domain-5 model some 4 s, up to 400
+  // times a cycle). Nothing changes for a planner whose answer depends only on the task and the
+  // start, as the built-in one's does while the expansion limit binds; switch it off for a planner
+  // that draws at random.
+  bool memoize_replans = true;
   StateToSymbolsConfig translation{};
   // When the model has no goal symbols although exploration reached the task goal, translate the
   // goal states themselves into symbols (§7, as the paper describes Σ_g), trying up to this many
@@ -454,10 +462,11 @@ private:
       r.check_successes += r.check_traces.back().goal_reached;
     }
     int replans = 0;
+    ReplanMemo memo;
     for (int run = 0; run < config_.replan_runs; ++run) {
       ++r.replan_runs;
       int used = 0;
-      r.replan_successes += replan_run(m, rng, used);
+      r.replan_successes += replan_run(m, rng, used, memo);
       replans += used;
     }
     if (r.replan_runs) r.mean_replans = double(replans) / r.replan_runs;
@@ -481,7 +490,10 @@ private:
   // disagree with the next action's precondition, replan too, but keep the current plan if the
   // model offers none from there (a symbol reading of a state the model has barely seen is less
   // trustworthy than a plan that has worked so far).
-  bool replan_run(const Model& m, Rng& rng, int& replans) {
+  // Observed symbolic state -> the replanned actions from it (nullopt: no plan), within one check.
+  using ReplanMemo = std::map<planning::StateBits, std::optional<std::vector<std::size_t>>>;
+
+  bool replan_run(const Model& m, Rng& rng, int& replans, ReplanMemo& memo) {
     env_.reset(rng);
     std::vector<std::size_t> plan = task_plan_bits_->actions;
     std::size_t k = 0;
@@ -489,9 +501,16 @@ private:
     auto replan = [&](const planning::StateBits& observed) -> bool {
       if (replans >= config_.max_replans) return false;
       ++replans;
-      const auto again = solve_from(*task_, observed, config_.target_budget);
-      if (!again || again->empty()) return false;
-      plan = again->actions;
+      auto known = config_.memoize_replans ? memo.find(observed) : memo.end();
+      if (known == memo.end()) {
+        const auto again = solve_from(*task_, observed, config_.target_budget);
+        std::optional<std::vector<std::size_t>> actions;
+        if (again && !again->empty()) actions = again->actions;
+        if (!config_.memoize_replans) memo.clear();  // then it holds only the answer in hand
+        known = memo.insert_or_assign(observed, std::move(actions)).first;
+      }
+      if (!known->second) return false;
+      plan = *known->second;
       k = 0;
       return true;
     };
