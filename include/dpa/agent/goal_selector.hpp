@@ -5,11 +5,11 @@
 
 #include <cmath>
 #include <optional>
-#include <random>
 
 #include "dpa/core/concepts.hpp"
 #include "dpa/core/dataset.hpp"
 #include "dpa/core/error.hpp"
+#include "dpa/core/random.hpp"
 #include "dpa/core/types.hpp"
 
 namespace dpa::agent {
@@ -73,8 +73,8 @@ public:
   std::optional<State> select(const Experience& e, Rng& rng) const {
     const Index n = detail::visited_count(e.transitions, config_.visited);
     if (n == 0) return std::nullopt;
-    std::uniform_int_distribution<Index> pick(0, n - 1);
-    return State(detail::visited_state(e.transitions, config_.visited, pick(rng)));
+    const auto pick = static_cast<Index>(uniform_below(rng, static_cast<std::uint64_t>(n)));
+    return State(detail::visited_state(e.transitions, config_.visited, pick));
   }
 
 private:
@@ -107,7 +107,7 @@ public:
     const Index n = detail::visited_count(t, config_.visited);
     if (n == 0) return std::nullopt;
     const State origin = detail::origin_of(e);
-    std::normal_distribution<double> noise(0.0, 1.0);
+    PolarNormal noise(0.0, 1.0);
     State diff(t.state_dim());
     Index best = 0;
     double best_d = -1;

@@ -10,6 +10,7 @@
 
 #include "dpa/core/concepts.hpp"
 #include "dpa/core/error.hpp"
+#include "dpa/core/random.hpp"
 #include "dpa/core/types.hpp"
 #include "dpa/options/option.hpp"
 
@@ -71,7 +72,7 @@ int discover(Env& env, OptionSet& options, const DiscoveryConfig& config, Rng& r
       available.clear();
       for (int p = 0; p < env.primitive_count(); ++p)
         if (avail >> p & 1) available.push_back(p);
-      const int a_p = available[std::uniform_int_distribution<std::size_t>(0, available.size() - 1)(rng)];
+      const int a_p = available[static_cast<std::size_t>(uniform_below(rng, available.size()))];
       const State s = env.state();
       const std::uint64_t self = std::uint64_t{1} << a_p;
       const bool once = detail::one_shot(env, a_p);

@@ -10,6 +10,7 @@
 #include "dpa/core/concepts.hpp"
 #include "dpa/core/dataset.hpp"
 #include "dpa/core/error.hpp"
+#include "dpa/core/random.hpp"
 #include "dpa/core/types.hpp"
 #include "dpa/options/option.hpp"
 
@@ -142,7 +143,7 @@ CollectedData collect(Env& env, const OptionSet& options, const CollectConfig& c
     for (int t = 0; t < config.steps && !over; ++t) {
       executable_under(detail::available_mask(env), executable);
       if (executable.empty()) break;
-      OptionId id = executable[std::uniform_int_distribution<std::size_t>(0, executable.size() - 1)(rng)];
+      OptionId id = executable[static_cast<std::size_t>(uniform_below(rng, executable.size()))];
       step(id, false);
       over = config.stop_at_goal && env.goal_reached();
     }

@@ -9,13 +9,13 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
-#include <random>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "dpa/core/concepts.hpp"
 #include "dpa/core/error.hpp"
+#include "dpa/core/random.hpp"
 #include "dpa/core/types.hpp"
 #include "dpa/envs/treasure_game/map.hpp"
 
@@ -108,7 +108,7 @@ public:
     y_ = m.start_cy * cell;
     if (config_.start_noise) {
       // The reference: x + trunc(N(0, 48/24)), y + trunc(|N(0, 48/36)|).
-      std::normal_distribution<double> nx(0.0, 2.0), ny(0.0, 48.0 / 36.0);
+      PolarNormal nx(0.0, 2.0), ny(0.0, 48.0 / 36.0);
       x_ += static_cast<int>(std::trunc(nx(rng)));
       y_ += static_cast<int>(std::trunc(std::abs(ny(rng))));
     }
@@ -311,8 +311,7 @@ private:
     return bits == 0 ? 2 : bits == 3 ? 4 : 3;
   }
   static double draw_angle(bool up, Rng& rng) {
-    std::uniform_real_distribution<double> band(0.0, 0.15);
-    double a = band(rng);
+    double a = uniform_between(rng, 0.0, 0.15);
     return up ? 1.0 - a : a;
   }
   bool key_in_bag() const {
@@ -350,8 +349,7 @@ private:
     auto& s = objects_[i];
     switch (map_->objects[i].kind) {
       case ObjectKind::lever: {
-        std::uniform_real_distribution<double> u(0.0, 1.0);
-        if (u(rng) < toggle_probability_) assign(i, !s.value, rng);
+        if (uniform_between(rng, 0.0, 1.0) < toggle_probability_) assign(i, !s.value, rng);
         else s.angle = draw_angle(s.value, rng);  // a failed pull still moves the handle
         break;
       }
