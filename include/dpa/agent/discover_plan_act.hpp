@@ -485,14 +485,26 @@ private:
     return s;
   }
 
+  // Observed symbolic state -> the replanned actions from it (nullopt: no plan), within one check.
+  using ReplanMemo = std::map<planning::StateBits, std::optional<std::vector<std::size_t>>>;
+
+  // With memoize_replans each observed state is searched once per check; without, every time.
+  std::optional<std::vector<std::size_t>> replan_from(const planning::StateBits& observed, ReplanMemo& memo) {
+    if (config_.memoize_replans) {
+      if (const auto known = memo.find(observed); known != memo.end()) return known->second;
+    }
+    const auto again = solve_from(*task_, observed, config_.target_budget);
+    std::optional<std::vector<std::size_t>> actions;
+    if (again && !again->empty()) actions = again->actions;
+    if (config_.memoize_replans) memo.emplace(observed, actions);
+    return actions;
+  }
+
   // Closed-loop execution of ω^g. Before each option: replan from the observed symbols when the
   // plan has run out or its next option cannot start in the world; when the observed symbols merely
   // disagree with the next action's precondition, replan too, but keep the current plan if the
   // model offers none from there (a symbol reading of a state the model has barely seen is less
   // trustworthy than a plan that has worked so far).
-  // Observed symbolic state -> the replanned actions from it (nullopt: no plan), within one check.
-  using ReplanMemo = std::map<planning::StateBits, std::optional<std::vector<std::size_t>>>;
-
   bool replan_run(const Model& m, Rng& rng, int& replans, ReplanMemo& memo) {
     env_.reset(rng);
     std::vector<std::size_t> plan = task_plan_bits_->actions;
@@ -501,16 +513,9 @@ private:
     auto replan = [&](const planning::StateBits& observed) -> bool {
       if (replans >= config_.max_replans) return false;
       ++replans;
-      auto known = config_.memoize_replans ? memo.find(observed) : memo.end();
-      if (known == memo.end()) {
-        const auto again = solve_from(*task_, observed, config_.target_budget);
-        std::optional<std::vector<std::size_t>> actions;
-        if (again && !again->empty()) actions = again->actions;
-        if (!config_.memoize_replans) memo.clear();  // then it holds only the answer in hand
-        known = memo.insert_or_assign(observed, std::move(actions)).first;
-      }
-      if (!known->second) return false;
-      plan = *known->second;
+      auto actions = replan_from(observed, memo);
+      if (!actions) return false;
+      plan = std::move(*actions);
       k = 0;
       return true;
     };
