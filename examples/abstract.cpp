@@ -18,10 +18,6 @@
 #include <string>
 #include <vector>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
@@ -117,9 +113,6 @@ int main(int argc, char** argv) {
     return 1;
   }
 
-#ifdef _OPENMP
-  if (threads > 0) omp_set_num_threads(threads);  // the learners' own parallel loops too
-#endif
   try {
     dpa::abstraction::Stopwatch total;
     auto data = dpa::csv::read_dataset(transitions_path, initiation_path);

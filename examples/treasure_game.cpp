@@ -23,6 +23,7 @@
 #include <dpa/agent/experiment.hpp>
 #include <dpa/agent/goal_selector.hpp>
 #include <dpa/core/csv.hpp>
+#include <dpa/core/parallel.hpp>
 #include <dpa/envs/treasure_game/domains.hpp>
 #include <dpa/abstraction/describe.hpp>
 #include <dpa/envs/treasure_game/game.hpp>
@@ -323,6 +324,7 @@ int run_command(const RunArgs& args) {
   tg::render(map).save(args.out / "map.svg");
 
   dpa::Rng rng(args.seed);
+  const dpa::ThreadLimit limit(args.protocol.abstraction_threads);  // the goal translation's learners too
   std::string cycles_csv = "cycle,options,transitions,initiation,symbols,actions,success,success_rate,replan_success_rate,"
                            "task_plan_length,seconds\n";
   int result = 0;
@@ -636,7 +638,7 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--cycles", run.cycles, "cycles");
   run_cmd->add_option("--seed", run.seed, "seed (an experiment's results.csv lists each run's)");
   run_cmd->add_option("--out", run.out, "output folder")->required();
-  run_cmd->add_option("--threads", run.protocol.abstraction_threads, "abstraction threads (0 = all)");
+  run_cmd->add_option("--threads", run.protocol.abstraction_threads, "threads for the abstraction and the learners (0 = all)");
   run_cmd->add_flag("--save-data", run.save_data,
                     "write the data of the last cycle as transitions.csv and initiation.csv (for abstract)");
   add_protocol(run_cmd, run.protocol);

@@ -7,6 +7,7 @@
 #include "dpa/core/csv.hpp"
 #include "dpa/core/dataset.hpp"
 #include "dpa/core/error.hpp"
+#include "dpa/core/parallel.hpp"
 #include "dpa/core/random.hpp"
 #include "dpa/core/types.hpp"
 

@@ -3,6 +3,7 @@
 #include <dpa/abstraction/abstraction.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <set>
 
@@ -215,3 +216,35 @@ TEST_CASE("pipeline: bad inputs are errors that say what is wrong", "[abstractio
     CHECK_THROWS_WITH(m.problem(), Catch::Contains("no goal"));
   }
 }
+
+#ifdef _OPENMP
+namespace {
+// The k-NN classifier, recording the widest OpenMP team its fit could have opened.
+struct TeamRecordingKnn : dpa::test::KnnClassifier {
+  static inline std::atomic<int> widest{0};
+  void fit(const dpa::Points& points, const dpa::Labels& labels, dpa::Rng& rng) {
+    const int now = dpa::ThreadLimit::current();
+    int seen = widest.load();
+    while (now > seen && !widest.compare_exchange_weak(seen, now)) {
+    }
+    KnnClassifier::fit(points, labels, rng);
+  }
+};
+}  // namespace
+
+TEST_CASE("pipeline: config.threads bounds the learners' own loops too", "[abstraction][pipeline][threads]") {
+  const dpa::ThreadLimit wide(4);  // the default team a learner would open without the bound
+  dpa::TransitionData td;
+  dpa::InitiationData id;
+  dpa::test::Corridor::generate(td, id, 200, 20, 11);
+  dpa::AbstractionConfig config;
+  for (int threads : {1, 2}) {
+    TeamRecordingKnn::widest = 0;
+    config.threads = threads;
+    dpa::Rng rng(5);
+    dpa::AbstractionType<TeamRecordingKnn, dpa::learn::GaussianKde, dpa::learn::Dbscan>(config).build(id, td, rng);
+    CHECK(TeamRecordingKnn::widest.load() == threads);
+  }
+  CHECK(dpa::ThreadLimit::current() == 4);  // restored after the build
+}
+#endif

@@ -3,7 +3,9 @@
 #include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <set>
+#include <thread>
 
 #include <catch2/catch.hpp>
 
@@ -266,6 +268,31 @@ TEST_CASE("A failing trial stops the grid with the run named and keeps the rows 
                     Catch::Contains("run domain=d2 strategy=AB trial=1") && Catch::Contains("boom"));
   auto r = read_results(dir.path);
   CHECK(r.size() >= 3 * 3 * 4);  // all of d1 ran before (one thread, grid order)
+}
+
+TEST_CASE("Trials side by side share the cores for their OpenMP loops", "[experiment]") {
+  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+  const dpa::ThreadLimit wide(static_cast<int>(2 * hw + 3));  // the caller's cap, not a trial's share
+  for (int threads : {1, 2}) {
+    TempDir dir(fmt::format("share{}", threads));
+    std::mutex mutex;
+    std::set<int> caps;
+    auto trial = [&](const Run& run, CycleSink& sink) {
+      {
+        std::lock_guard lock(mutex);
+        caps.insert(dpa::ThreadLimit::current());
+      }
+      FakeTrial{}(run, sink);
+    };
+    run_grid(small_grid(), trial, {.out = dir.path, .threads = threads});
+#ifdef _OPENMP
+    // One trial at a time runs on the caller's thread, under the caller's cap.
+    const int expected = threads == 1 ? static_cast<int>(2 * hw + 3) : std::max(1, static_cast<int>(hw) / threads);
+#else
+    const int expected = 1;
+#endif
+    CHECK(caps == std::set<int>{expected});
+  }
 }
 
 TEST_CASE("Trials that report cycles out of order or set unknown columns fail clearly", "[experiment]") {

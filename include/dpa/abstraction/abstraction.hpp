@@ -50,7 +50,9 @@ struct AbstractionConfig {
   // PPDDL names of the options by id; a missing or empty entry becomes "option-<id>". Actions are
   // named "<option name>-partition-<p>-<k>", k = the action's position in the domain.
   std::vector<std::string> option_names{};
-  int threads = 0;  // OpenMP threads for the parallel stages; 0 = the OpenMP default
+  // OpenMP threads for the whole build, the learners' own loops included (0 = the OpenMP default):
+  // with 1 nothing in the build runs in parallel, which is what trials running side by side need.
+  int threads = 0;
   // Called after each stage with its name and wall seconds (progress output); may be empty.
   std::function<void(std::string_view stage, double seconds)> progress{};
 };
@@ -315,6 +317,7 @@ public:
            transitions.state_dim());
     const std::uint64_t seed = rng();
     const int threads = config_.threads;
+    const ThreadLimit limit(threads);  // also caps the learners' loops (core/parallel.hpp says why)
     Model m;
     m.state_dim_ = transitions.state_dim();
     m.transitions_seen_ = transitions.size();

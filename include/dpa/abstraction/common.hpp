@@ -1,5 +1,5 @@
 // Small pieces every abstraction stage shares: per-task random streams, the OpenMP loop over
-// independent tasks (compiled out without OpenMP), and column/row gathering of state variables.
+// independent tasks in a chosen order (core/parallel.hpp has the loop), and column/row gathering of state variables.
 // Kept here so that each stage header stays usable on its own.
 #pragma once
 
@@ -7,17 +7,13 @@
 #include <chrono>
 #include <concepts>
 #include <cstdint>
-#include <exception>
 #include <span>
 #include <vector>
 
 #include <Eigen/Core>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
 #include "dpa/core/error.hpp"
+#include "dpa/core/parallel.hpp"
 #include "dpa/core/random.hpp"
 #include "dpa/core/types.hpp"
 
@@ -42,28 +38,7 @@ inline std::vector<Index> evenly_spaced(const std::vector<Index>& rows, Index k)
   return out;
 }
 
-// Runs body(i) for i in [0, n), in parallel when OpenMP is on. Tasks must be independent and write
-// only their own slot. An exception in any task is rethrown after the loop (the lowest task index
-// wins, so the message does not depend on scheduling either).
-template <typename Body>
-void parallel_for(Index n, int threads, Body&& body) {
-  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(std::max<Index>(n, 0)));
-#ifdef _OPENMP
-  const int team = threads > 0 ? threads : omp_get_max_threads();
-#pragma omp parallel for schedule(dynamic, 1) num_threads(team)
-#else
-  (void)threads;
-#endif
-  for (Index i = 0; i < n; ++i) {
-    try {
-      body(i);
-    } catch (...) {
-      errors[static_cast<std::size_t>(i)] = std::current_exception();
-    }
-  }
-  for (auto& e : errors)
-    if (e) std::rethrow_exception(e);
-}
+using dpa::parallel_for;  // core/parallel.hpp
 
 // parallel_for over tasks in the given order (a permutation of [0, n)): scheduling the costly
 // tasks first shortens the tail of a dynamic schedule; results do not depend on the order.

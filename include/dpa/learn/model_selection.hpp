@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <exception>
 #include <limits>
 #include <map>
 #include <span>
@@ -14,11 +13,8 @@
 
 #include <Eigen/Core>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
 #include "dpa/core/error.hpp"
+#include "dpa/core/parallel.hpp"
 #include "dpa/core/types.hpp"
 #include "dpa/core/random.hpp"
 
@@ -97,24 +93,11 @@ struct GridSearchResult {
 
 namespace detail {
 
-// Runs body(g) for g in [0, count), in parallel when OpenMP is on. An exception thrown by any grid
-// point is rethrown after the loop (the one of the smallest index, so the error does not depend on
-// the schedule either).
+// Runs body(g) for g in [0, count) on the calling thread's OpenMP team (core/parallel.hpp: an
+// abstraction's or a trial's ThreadLimit caps it).
 template <typename Body>
 void parallel_for(std::size_t count, Body&& body) {
-  std::vector<std::exception_ptr> errors(count);
-#ifdef _OPENMP
-#pragma omp parallel for schedule(dynamic, 1)
-#endif
-  for (std::int64_t g = 0; g < static_cast<std::int64_t>(count); ++g) {
-    try {
-      body(static_cast<std::size_t>(g));
-    } catch (...) {
-      errors[static_cast<std::size_t>(g)] = std::current_exception();
-    }
-  }
-  for (auto& e : errors)
-    if (e) std::rethrow_exception(e);
+  dpa::parallel_for(static_cast<Index>(count), 0, [&](Index g) { body(static_cast<std::size_t>(g)); });
 }
 
 template <typename Param>

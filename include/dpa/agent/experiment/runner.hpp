@@ -17,6 +17,7 @@
 #include <fmt/format.h>
 
 #include "dpa/core/error.hpp"
+#include "dpa/core/parallel.hpp"
 #include "dpa/agent/experiment/grid.hpp"
 #include "dpa/agent/experiment/results.hpp"
 
@@ -80,7 +81,9 @@ private:
 struct RunnerConfig {
   std::filesystem::path out;  // the experiment folder (created if missing)
   Shard shard{};
-  int threads = 0;  // trials at once; 0 = std::thread::hardware_concurrency()
+  // Trials at once (0 = std::thread::hardware_concurrency()); with more than one, each trial's
+  // OpenMP loops get hardware_concurrency() / threads threads (at least 1).
+  int threads = 0;
   bool handle_sigint = true;
   const std::atomic<bool>* stop = nullptr;  // an extra stop request (tests, embedding programs)
   // Called after each new row, under the runner's lock (e.g. io::Progress::advance).
@@ -177,7 +180,14 @@ RunnerSummary run_grid(const Grid& grid, Trial&& trial, const RunnerConfig& conf
   std::exception_ptr first_error;
   std::atomic<std::size_t> next{0};
 
+  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+  const std::size_t threads =
+      std::min<std::size_t>(todo.size(), config.threads > 0 ? static_cast<std::size_t>(config.threads) : hw);
+  // Trials side by side share the cores: each worker's OpenMP loops (the learners' own included)
+  // get an equal share of them rather than a team of all cores each (core/parallel.hpp says why).
+  const int share = threads > 1 ? std::max(1, static_cast<int>(hw / threads)) : 0;
   auto worker = [&] {
+    const ThreadLimit limit(share);
     while (!stop_requested()) {
       const std::size_t i = next++;
       if (i >= todo.size()) return;
@@ -224,9 +234,6 @@ RunnerSummary run_grid(const Grid& grid, Trial&& trial, const RunnerConfig& conf
     }
   };
 
-  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-  const std::size_t threads =
-      std::min<std::size_t>(todo.size(), config.threads > 0 ? static_cast<std::size_t>(config.threads) : hw);
   if (threads <= 1) {
     worker();
   } else {
