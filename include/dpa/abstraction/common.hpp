@@ -1,6 +1,6 @@
 // Small pieces every abstraction stage shares: per-task random streams, the OpenMP loop over
-// independent tasks in a chosen order (core/parallel.hpp has the loop), and column/row gathering of state variables.
-// Kept here so that each stage header stays usable on its own.
+// independent tasks in a chosen order (core/parallel.hpp has the loop), and column/row gathering
+// of state variables. Kept here so that each stage header stays usable on its own.
 #pragma once
 
 #include <algorithm>
