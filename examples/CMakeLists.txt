@@ -23,6 +23,15 @@ add_custom_target(dpa_build_revision
 add_dependencies(treasure_game dpa_build_revision)
 target_include_directories(treasure_game PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 
+# The programs' rule options, parsed as the programs parse them (a Catch2 test of examples/*.hpp).
+if(DPA_BUILD_TESTS)
+  find_package(Catch2 2 REQUIRED)
+  include(Catch)
+  add_executable(dpa_tests_examples tests/test_model_rules.cpp $<TARGET_OBJECTS:dpa_catch_main>)
+  target_link_libraries(dpa_tests_examples PRIVATE dpa::dpa dpa_warnings CLI11::CLI11 Catch2::Catch2)
+  catch_discover_tests(dpa_tests_examples TEST_PREFIX "examples: " PROPERTIES TIMEOUT 60 DISCOVERY_TIMEOUT 60)
+endif()
+
 # The main program refuses bad input with a message naming the fault, a non-zero exit and no files
 # left behind (examples/tests/expect_failure.cmake).
 if(DPA_BUILD_TESTS)
@@ -49,13 +58,15 @@ if(DPA_BUILD_TESTS)
   dpa_expect_refusal("an unknown strategy in a grid" "unknown strategy 'XX'" experiment --strategies XX --trials 1 --cycles 1 --out ${out})
   dpa_expect_refusal("zero trials" "trials" experiment --trials 0 --cycles 1 --out ${out})
   dpa_expect_refusal("--reuse-sigmoid without --reuse-settings" "--reuse-sigmoid needs --reuse-settings"
-                     run --domain 1 --strategy DB --reuse-sigmoid --out ${out})
+                     run --domain 1 --strategy DB --reuse-settings 0 --reuse-sigmoid --out ${out})
+  dpa_expect_refusal("--reuse-sigmoid with --reference-rules" "--reuse-sigmoid needs --reuse-settings"
+                     run --domain 1 --strategy DB --reuse-sigmoid --reference-rules --out ${out})
   dpa_expect_refusal("a missing folder to compare" "bad-input/none: does not exist"
                      compare ${dpa_bad_input_out}/none ${dpa_bad_input_out}/none)
   # abstract: --previous without the growth bound it is for.
   add_test(NAME "examples: abstract refuses --previous without --reuse-settings"
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:abstract>
-                   "-DARGS=${dpa_bad_input_out}-file;${dpa_bad_input_out}-file;--out;${out};--previous;${dpa_bad_input_out}-file;${dpa_bad_input_out}-file"
+                   "-DARGS=${dpa_bad_input_out}-file;${dpa_bad_input_out}-file;--out;${out};--reuse-settings;0;--previous;${dpa_bad_input_out}-file;${dpa_bad_input_out}-file"
                    "-DEXPECT=--previous needs --reuse-settings" -DOUT=${out} -DCLEAN_OUT=1
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_failure.cmake)
   # run's trace of the check runs, its saved data and its replay pictures agree with what it reports.

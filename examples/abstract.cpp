@@ -3,10 +3,12 @@
 // mean and spread; operators with partition and probabilities), optionally SVG pictures of symbols.
 //   abstract transitions.csv initiation.csv --out DIR [--seed N] [--threads N]
 //            [--option-names a,b,...] [--domain-name NAME] [--svg DIR] [--svg-vars i,j]
-//            [--split-gap G] [--symbol-coverage C] [--resolve-conflicts] [--require-support]
-//            [--previous T.csv I.csv --reuse-settings G [--reuse-sigmoid]]
-// --previous builds first on an earlier, shorter recording of the same data (what the loop had a
-// cycle before) and then reuses its precondition settings, to measure PreconditionConfig::reuse_growth.
+//            [--reference-rules] [--[no-]resolve-conflicts] [--[no-]require-support]
+//            [--split-gap G] [--symbol-coverage C] [--previous T.csv I.csv [--reuse-settings G]]
+// The model rules are treasure_game's (model_rules.hpp), so that a run's saved data rebuilds the
+// run's model; --reference-rules gives the reference pipeline's. --previous builds first on an
+// earlier, shorter recording of the same data (what the loop had a cycle before) and then reuses its
+// precondition settings, to measure PreconditionConfig::reuse_growth.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -104,10 +106,11 @@ int main(int argc, char** argv) {
   app.add_option("--domain-name", domain_name, "the PPDDL domain name");
   app.add_option("--svg", svg_dir, "write a picture of each symbol's samples (and symbols.svg with all) here");
   app.add_option("--svg-vars", svg_vars, "the two state variables of the pictures")->delimiter(',')->expected(2);
-  rules.add_options(app);
+  dpa_examples::RuleOptions rule_options(app, rules);
   app.add_option("--previous", previous, "transitions and initiation CSV of an earlier prefix of the same data")
       ->expected(2)->check(CLI::ExistingFile);
   CLI11_PARSE(app, argc, argv);
+  rule_options.resolve();
   if (!previous.empty() && !(rules.reuse_settings > 0)) {
     std::fprintf(stderr, "abstract: --previous needs --reuse-settings G > 0 (the growth within which settings are reused)\n");
     return 1;

@@ -1,42 +1,38 @@
-// The abstraction's opt-in rules as command-line options, shared by treasure_game and abstract so
-// that one flag sets the same configuration in both (a model rebuilt by `abstract` from a run's
-// saved data is the run's model only if the two agree).
+// The rules in which the programs depart from the reference pipeline, as command-line options shared
+// by treasure_game and abstract so that one flag sets the same configuration in both (a model rebuilt
+// by `abstract` from a run's saved data is the run's model only if the two agree).
+//
+// The programs turn on the rules that the grid in examples/results/recommended-settings/ measured
+// together (it beats the reference's rules on domains 1-4 and is the only setting with successes of
+// distance babbling on domain 5, in a quarter of the time). The library's own configs keep the
+// reference's values, so a user who calls the library directly gets the published pipeline, and
+// `--reference-rules` gives the same from the programs. Each rule has an --x / --no-x pair.
 #pragma once
 
+#include <algorithm>
+#include <functional>
+#include <string>
+#include <vector>
+
 #include <CLI/CLI.hpp>
+#include <fmt/format.h>
 
 #include <dpa/abstraction/abstraction.hpp>
 #include <dpa/learn/feature_selection.hpp>
 
 namespace dpa_examples {
 
+// The values; the defaults are the programs' (recommended) ones, and `reference()` the reference's.
 struct ModelRules {
-  bool resolve_conflicts = false;  // PreconditionSvmConfig::resolve_conflicts
-  bool require_support = false;    // GroundingConfig::require_support
-  double symbol_coverage = 0;      // SymbolConfig::min_coverage (0 = the reference's duplicate test)
-  double split_gap = 0;            // PartitionConfig::split_gap (0 = off, the reference)
-  double reuse_settings = 0;       // PreconditionConfig::reuse_growth (0 = off: every build searches)
-  bool reuse_sigmoid = false;      // PreconditionConfig::reuse_sigmoid
+  bool resolve_conflicts = true;  // PreconditionSvmConfig::resolve_conflicts
+  bool require_support = true;    // GroundingConfig::require_support
+  double symbol_coverage = 0;     // SymbolConfig::min_coverage (0 = the reference's duplicate test)
+  double split_gap = 0;           // PartitionConfig::split_gap (0 = off, the reference)
+  double reuse_settings = 0.25;   // PreconditionConfig::reuse_growth (0 = off: every build searches)
+  bool reuse_sigmoid = true;      // PreconditionConfig::reuse_sigmoid
 
-  void add_options(CLI::App& cmd) {
-    cmd.add_flag("--resolve-conflicts", resolve_conflicts,
-                 "add precondition variables that resolve label conflicts (off by default)");
-    cmd.add_flag("--require-support", require_support,
-                 "a precondition symbol must hold in one of its partition's start states (off by default)");
-    cmd.add_option("--symbol-coverage", symbol_coverage,
-                   "a candidate symbol joins an existing one only if that one holds in this fraction of its "
-                   "samples (0 = off, the reference's test)")
-        ->check(CLI::Range(0.0, 1.0));
-    cmd.add_option("--split-gap", split_gap,
-                   "cut an effect cluster where its start regions end more than this far apart (0 = off)")
-        ->check(CLI::NonNegativeNumber);
-    cmd.add_option("--reuse-settings", reuse_settings,
-                   "fit a precondition with the previous build's variables and (C, gamma) while its data grew "
-                   "by at most this fraction since they were searched (0 = off, search every build)")
-        ->check(CLI::NonNegativeNumber);
-    cmd.add_flag("--reuse-sigmoid", reuse_sigmoid,
-                 "with --reuse-settings, keep the reused precondition's Platt sigmoid too (one SVM fit instead "
-                 "of six)");
+  static ModelRules reference() {
+    return {.resolve_conflicts = false, .require_support = false, .reuse_settings = 0, .reuse_sigmoid = false};
   }
 
   // The library settings; the Abstraction's constructor refuses inconsistent ones (reuse_sigmoid
@@ -49,6 +45,83 @@ struct ModelRules {
     config.precondition.reuse_sigmoid = reuse_sigmoid;
     svm.resolve_conflicts = resolve_conflicts;
   }
+};
+
+// Binds ModelRules (and any further rule of a program, such as the loop's) to a command: each rule's
+// option, and `--reference-rules`, which sets every rule not given explicitly to the reference's value
+// whatever the order on the command line. Call resolve() after parsing. Keeps pointers into the
+// command and the values, so it lives as long as both and is not copied.
+class RuleOptions {
+ public:
+  RuleOptions(CLI::App& cmd, ModelRules& rules) : cmd_(cmd), rules_(rules) {
+    cmd.add_flag("--reference-rules", reference_,
+                 "the reference pipeline's rules: every rule below that is not given explicitly is turned off");
+    const ModelRules ref = ModelRules::reference();
+    flag("--resolve-conflicts", rules.resolve_conflicts, ref.resolve_conflicts,
+         "add precondition variables that resolve label conflicts");
+    flag("--require-support", rules.require_support, ref.require_support,
+         "a precondition (or goal) symbol must hold in one of its partition's (goal's) own states");
+    value("--symbol-coverage", rules.symbol_coverage, ref.symbol_coverage,
+          "a candidate symbol joins an existing one only if that one holds in this fraction of its samples "
+          "(0 = off, the reference's test)")
+        ->check(CLI::Range(0.0, 1.0));
+    value("--split-gap", rules.split_gap, ref.split_gap,
+          "cut an effect cluster where its start regions end more than this far apart (0 = off)")
+        ->check(CLI::NonNegativeNumber);
+    value("--reuse-settings", rules.reuse_settings, ref.reuse_settings,
+          "fit a precondition with the previous build's variables and (C, gamma) while its data grew by at most "
+          "this fraction since they were searched (0 = off, search every build)")
+        ->check(CLI::NonNegativeNumber);
+    reuse_sigmoid_ = flag("--reuse-sigmoid", rules.reuse_sigmoid, ref.reuse_sigmoid,
+                          "with --reuse-settings, keep the reused precondition's Platt sigmoid too (one SVM fit "
+                          "instead of six); off when --reuse-settings is 0 unless given");
+  }
+  RuleOptions(const RuleOptions&) = delete;
+  RuleOptions& operator=(const RuleOptions&) = delete;
+
+  // A further on/off rule with --name and --no-name; `reference` is its value under --reference-rules.
+  CLI::Option* flag(const std::string& name, bool& value, bool reference, const std::string& what) {
+    // Two flags rather than CLI11's "--x,!--no-x", whose help shows a confusing "{false}"; they
+    // exclude each other, so a command line cannot say both.
+    const std::string negated = "--no-" + name.substr(2);
+    const bool initial = value;
+    auto* on = cmd_.add_flag_callback(name, [&value] { value = true; },
+                                      fmt::format("{} ({} by default)", what, initial ? "on" : "off"));
+    auto* off = cmd_.add_flag_callback(negated, [&value] { value = false; }, fmt::format("turn {} off", name));
+    on->excludes(off);
+    resets_.push_back({{on, off}, [&value, reference] { value = reference; }});
+    return on;
+  }
+
+  // A further rule with a value; `reference` is its value under --reference-rules.
+  template <typename T>
+  CLI::Option* value(const std::string& name, T& value, T reference, const std::string& what) {
+    auto* option = cmd_.add_option(name, value, what)->capture_default_str();
+    resets_.push_back({{option}, [&value, reference] { value = reference; }});
+    return option;
+  }
+
+  // Sets the rules the command line left alone; call after the command is parsed.
+  void resolve() {
+    if (reference_)
+      for (const auto& r : resets_)
+        if (std::none_of(r.options.begin(), r.options.end(), [](const CLI::Option* o) { return o->count() > 0; }))
+          r.to_reference();
+    // The sigmoid is kept only for a reused precondition: without the reuse, the default means off
+    // (an explicit --reuse-sigmoid without it is refused by the library's check).
+    if (!(rules_.reuse_settings > 0) && reuse_sigmoid_->count() == 0) rules_.reuse_sigmoid = false;
+  }
+
+ private:
+  struct Reset {
+    std::vector<CLI::Option*> options;  // the rule's options: given explicitly if any was
+    std::function<void()> to_reference;
+  };
+  CLI::App& cmd_;
+  ModelRules& rules_;
+  bool reference_ = false;
+  CLI::Option* reuse_sigmoid_ = nullptr;
+  std::vector<Reset> resets_;
 };
 
 }  // namespace dpa_examples

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <list>
 #include <numeric>
 #include <optional>
 #include <string>
@@ -70,11 +71,12 @@ struct Protocol {
   int replan_runs = 20;
   int target_attempts = 21;
   double sigma = 0.1;
-  // The abstraction's opt-in rules; require_support also applies to the goal translation.
+  // The rules in which the program departs from the reference (model_rules.hpp: on by default,
+  // --reference-rules turns them off); require_support also applies to the goal translation.
   dpa_examples::ModelRules model;
   int goal_states = 5;  // DiscoverPlanActConfig::goal_translation_states (0 = the reference: classifier only)
-  bool narrow_goal = false;  // DiscoverPlanActConfig::narrow_model_goal
-  bool producible_targets = false;  // StateToSymbolsConfig::producible_only (targets and translated goals)
+  bool narrow_goal = true;  // DiscoverPlanActConfig::narrow_model_goal
+  bool producible_targets = true;  // StateToSymbolsConfig::producible_only (targets and translated goals)
   int abstraction_threads = 0;  // 0 = OpenMP's default
 
   int steps_for(int domain) const { return dpa_steps > 0 ? dpa_steps : tg::paper_dpa_steps[domain - 1]; }
@@ -613,7 +615,8 @@ int main(int argc, char** argv) {
   CLI::App app{"Discover-Plan-Act on the Treasure Game"};
   app.require_subcommand(1);
 
-  auto add_protocol = [](CLI::App* cmd, Protocol& p) {
+  std::list<dpa_examples::RuleOptions> rule_options;  // one per command, resolved after parsing
+  auto add_protocol = [&rule_options](CLI::App* cmd, Protocol& p) {
     cmd->add_option("--dpa-eps", p.dpa_eps, "collection episodes per cycle");
     cmd->add_option("--dpa-steps", p.dpa_steps, "option executions per collection episode (0 = the paper's per domain)");
     cmd->add_option("--d-eps", p.d_eps, "discovery episodes per cycle");
@@ -621,13 +624,12 @@ int main(int argc, char** argv) {
     cmd->add_option("--check-runs", p.check_runs, "open-loop executions of the task plan per cycle");
     cmd->add_option("--replan-runs", p.replan_runs, "closed-loop (replanning) executions per cycle");
     cmd->add_option("--sigma", p.sigma, "distance babbling noise per dimension");
-    p.model.add_options(*cmd);
-    cmd->add_flag("--narrow-goal", p.narrow_goal,
-                  "narrow the model's goal symbols with the end states that were not goals (off by default)");
-    cmd->add_flag("--producible-targets", p.producible_targets,
-                  "translate targets and goal states only into symbols the model can make true (off by default)");
-    cmd->add_option("--goal-states", p.goal_states,
-                    "without goal symbols from the model, translate up to this many goal states (0 = off)");
+    auto& rules = rule_options.emplace_back(*cmd, p.model);
+    rules.flag("--narrow-goal", p.narrow_goal, false, "narrow the model's goal symbols with the end states that were not goals");
+    rules.flag("--producible-targets", p.producible_targets, false,
+               "translate targets and goal states only into symbols the model can make true");
+    rules.value("--goal-states", p.goal_states, 0,
+                "without goal symbols from the model, translate up to this many goal states (0 = off)");
   };
 
   RunArgs run;
@@ -675,6 +677,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
+  for (auto& rules : rule_options) rules.resolve();
   try {
     if (*run_cmd) return run_command(run);
     if (*exp_cmd) return experiment_command(exp);
