@@ -169,8 +169,11 @@ int main(int argc, char** argv) {
     if (!previous.empty())
       fmt::print("preconditions: {} of {} fitted with the previous build's settings\n", r.preconditions_reused,
                  model.partitions().size());
-    fmt::print("grounding: {} candidate symbols, {} pruned, {} conjunctions scored{}\n", r.grounding.candidates,
+    fmt::print("grounding: {} candidate symbols, {} pruned, {} conjunctions scored{}{}\n", r.grounding.candidates,
                r.grounding.pruned, r.grounding.scored,
+               config.grounding.require_joint_support
+                   ? fmt::format(", {} dropped without joint support", r.grounding.jointly_unsupported)
+                   : "",
                r.partitions_with_beam.empty() ? "" : fmt::format(", beam search in {} partitions", r.partitions_with_beam.size()));
     for (int p : r.partitions_without_actions)
       fmt::print("warning: no action for option {} partition {}\n", model.partitions()[static_cast<std::size_t>(p)].option,

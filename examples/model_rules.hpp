@@ -26,6 +26,7 @@ namespace dpa_examples {
 struct ModelRules {
   bool resolve_conflicts = true;  // PreconditionSvmConfig::resolve_conflicts
   bool require_support = true;    // GroundingConfig::require_support
+  bool joint_support = false;     // GroundingConfig::require_joint_support (measured on domains 1-3 only)
   double symbol_coverage = 0;     // SymbolConfig::min_coverage (0 = the reference's duplicate test)
   double split_gap = 0;           // PartitionConfig::split_gap (0 = off, the reference)
   double reuse_settings = 0.25;   // PreconditionConfig::reuse_growth (0 = off: every build searches)
@@ -39,6 +40,7 @@ struct ModelRules {
   // without reuse_settings) with a message naming them.
   void apply(dpa::AbstractionConfig& config, dpa::learn::PreconditionSvmConfig& svm) const {
     config.grounding.require_support = require_support;
+    config.grounding.require_joint_support = joint_support;
     config.symbols.min_coverage = symbol_coverage;
     config.partition.split_gap = split_gap;
     config.precondition.reuse_growth = reuse_settings;
@@ -61,6 +63,8 @@ class RuleOptions {
          "add precondition variables that resolve label conflicts");
     flag("--require-support", rules.require_support, ref.require_support,
          "a precondition (or goal) symbol must hold in one of its partition's (goal's) own states");
+    flag("--joint-support", rules.joint_support, ref.joint_support,
+         "with --require-support, a precondition (or goal) must hold as a whole in one of those states");
     value("--symbol-coverage", rules.symbol_coverage, ref.symbol_coverage,
           "a candidate symbol joins an existing one only if that one holds in this fraction of its samples "
           "(0 = off, the reference's test)")

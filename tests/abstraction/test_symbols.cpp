@@ -196,6 +196,49 @@ TEST_CASE("grounding: a symbol that holds in no context state is not a candidate
   CHECK(between_stats.unsupported == 0);
 }
 
+TEST_CASE("grounding: with joint support, a conjunction must hold as a whole in one context state",
+          "[abstraction][grounding]") {
+  const SymbolConfig config;
+  Vocabulary<Kde> v;
+  FactorSet f(2, std::vector<Mask>{{0}, {1}});
+  std::uint64_t seed = 11;
+  for (double centre : {0.1, 0.5}) v.add(symbol(0, {0}, {centre}, seed++), config);  // x: 0, 1
+  for (double centre : {0.2, 0.8}) v.add(symbol(1, {1}, {centre}, seed++), config);  // y: 2, 3
+  // A classifier that accepts everything: only the support tests choose.
+  auto scorer = [](const Points& X) { return Eigen::VectorXd::Constant(X.cols(), 0.99).eval(); };
+  // The option ran from (0.1, 0.2) and (0.5, 0.8): each symbol holds in some start, two of the four
+  // pairs in none.
+  Points context(2, 2);
+  context << 0.1, 0.5, 0.2, 0.8;
+  const std::vector<int> factors{0, 1};
+  dpa::abstraction::GroundingConfig g;
+  g.require_support = true;
+  dpa::abstraction::SearchStats per_symbol;
+  CHECK(dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g, &per_symbol).size() == 4);
+  CHECK(per_symbol.jointly_unsupported == 0);
+
+  g.require_joint_support = true;
+  dpa::abstraction::SearchStats joint;
+  const auto found = dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g, &joint);
+  REQUIRE(found.size() == 2);
+  CHECK(found[0].symbols == std::vector<int>{0, 2});
+  CHECK(found[1].symbols == std::vector<int>{1, 3});
+  CHECK(joint.jointly_unsupported == 2);
+
+  // A factor no symbol describes in any start (y = 0.5, between the learned ones) is left out of the
+  // joint test, as it is of the per-symbol one: x = 0.1 pairs with both y symbols.
+  Points between(2, 2);
+  between << 0.1, 0.1, 0.5, 0.5;
+  const auto loose = dpa::abstraction::find_conjunctions(scorer, factors, f, v, between, g.low_threshold, g);
+  REQUIRE(loose.size() == 2);
+  CHECK(loose[0].symbols == std::vector<int>{0, 2});
+  CHECK(loose[1].symbols == std::vector<int>{0, 3});
+
+  g.require_support = false;
+  CHECK_THROWS_WITH(dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g),
+                    Catch::Contains("require_joint_support needs require_support"));
+}
+
 TEST_CASE("operators: an outcome leaves exactly one true symbol per changed factor", "[abstraction][operators]") {
   const SymbolConfig config;
   Vocabulary<Kde> v;

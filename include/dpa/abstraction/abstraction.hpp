@@ -299,6 +299,8 @@ public:
     check_precondition_config(config_.precondition);
     const double c = config_.symbols.min_coverage;
     if (!(c >= 0 && c <= 1)) fail("AbstractionConfig: symbols.min_coverage {} must be in [0, 1]", c);
+    if (config_.grounding.require_joint_support && !config_.grounding.require_support)
+      fail("AbstractionConfig: grounding.require_joint_support needs grounding.require_support");
   }
 
   const AbstractionConfig& config() const { return config_; }

@@ -41,6 +41,14 @@ struct GroundingConfig {
   // the loop, and the published grid was run without it (on the reference Treasure Game data it
   // keeps 79 of 326 actions, and the task plan is the same).
   bool require_support = false;
+  // Joint support (needs require_support): a conjunction is kept only when one context state
+  // satisfies all its symbols together, on the factors that have support. Per-symbol support lets
+  // a precondition pair symbols that each hold in some start state but never in the same one: on
+  // domain 3, (go_right,go_up) learned from stops at x = 0.2 and 0.3 on the third floor and from
+  // x = 0.09 on other floors was grounded on "x = 0.09 and the third floor", where the world's
+  // option stops at the ladder at x = 0.2 instead, and every open-loop run of the task plan failed
+  // there. Off by default (the reference trusts the classifier's product of symbols).
+  bool require_joint_support = false;
   Index max_combinations = 4096;  // above this product, beam search over factors
   Index beam_width = 64;
   Index batch = 64;  // conjunctions per classifier call
@@ -64,12 +72,14 @@ struct SearchStats {
   Index candidates = 0;  // candidate symbols before pruning
   Index pruned = 0;       // dropped before the product: by score, or for lack of support
   Index unsupported = 0;  // held in no context state (require_support)
+  Index jointly_unsupported = 0;  // accepted conjunctions no context state satisfies (require_joint_support)
   Index scored = 0;  // conjunctions (full or partial) scored
   bool beam = false;  // the product exceeded the cap
   void add(const SearchStats& o) {
     candidates += o.candidates;
     pruned += o.pruned;
     unsupported += o.unsupported;
+    jointly_unsupported += o.jointly_unsupported;
     scored += o.scored;
     beam = beam || o.beam;
   }
@@ -112,6 +122,23 @@ std::vector<double> score_assignments(const std::vector<std::vector<int>>& assig
   return out;
 }
 
+// True when one of the `states` context columns satisfies every symbol of `symbols` that has a
+// `holds` row (symbols of unsupported factors have none and are left out).
+inline bool jointly_supported(std::span<const int> symbols, const std::vector<std::vector<char>>& holds, Index states) {
+  for (Index c = 0; c < states; ++c) {
+    bool all = true;
+    for (int id : symbols) {
+      const auto& h = holds[static_cast<std::size_t>(id)];
+      if (!h.empty() && !h[static_cast<std::size_t>(c)]) {
+        all = false;
+        break;
+      }
+    }
+    if (all) return true;
+  }
+  return false;
+}
+
 }  // namespace detail
 
 // The conjunctions over `factor_ids` (one symbol per factor, candidates = the symbols on that
@@ -148,8 +175,13 @@ std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const
   }
   const Points prune_context = context.leftCols(std::min(context.cols(), std::max<Index>(config.prune_context, 1)));
 
+  if (config.require_joint_support && !config.require_support)
+    fail("GroundingConfig: require_joint_support needs require_support");
   // (b) pruning: a candidate survives if some pairing with a positive start state scores enough.
   std::vector<std::vector<int>> cand(F);
+  // Where each supported candidate holds among the context states (require_joint_support); empty
+  // for a symbol of a factor that has no support, which the joint test then leaves out.
+  std::vector<std::vector<char>> holds(config.require_joint_support ? vocabulary.size() : 0);
   for (std::size_t k = 0; k < F; ++k) {
     auto all = vocabulary.on_factor(factor_ids[k]);
     if (!allowed.empty()) std::erase_if(all, [&](int id) { return !allowed[static_cast<std::size_t>(id)]; });
@@ -157,8 +189,11 @@ std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const
     if (config.require_support) {
       std::vector<int> supported;
       for (int id : all) {
-        const auto in = vocabulary[static_cast<std::size_t>(id)].holds_in(context);
-        if (std::find(in.begin(), in.end(), char{1}) != in.end()) supported.push_back(id);
+        auto in = vocabulary[static_cast<std::size_t>(id)].holds_in(context);
+        if (std::find(in.begin(), in.end(), char{1}) != in.end()) {
+          supported.push_back(id);
+          if (!holds.empty()) holds[static_cast<std::size_t>(id)] = std::move(in);
+        }
       }
       // When no symbol of the factor holds in any context state (starts the vocabulary does not
       // describe, such as a stop between two learned ones), the classifier is all there is to go
@@ -235,8 +270,14 @@ std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const
   }
   const auto scores = detail::score_assignments(full, vocabulary, context, n, config.batch, scorer);
   stats.scored += static_cast<Index>(full.size());
-  for (std::size_t i = 0; i < full.size(); ++i)
-    if (scores[i] > accept) out.push_back(Conjunction{std::move(full[i]), scores[i]});
+  for (std::size_t i = 0; i < full.size(); ++i) {
+    if (!(scores[i] > accept)) continue;
+    if (!holds.empty() && !detail::jointly_supported(full[i], holds, context.cols())) {
+      ++stats.jointly_unsupported;
+      continue;
+    }
+    out.push_back(Conjunction{std::move(full[i]), scores[i]});
+  }
   if (stats_out) stats_out->add(stats);
   return out;
 }
