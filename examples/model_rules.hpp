@@ -3,10 +3,12 @@
 // by `abstract` from a run's saved data is the run's model only if the two agree).
 //
 // The programs turn on the rules that the grid in examples/results/recommended-settings/ measured
-// together (it beats the reference's rules on domains 1-4 and is the only setting with successes of
-// distance babbling on domain 5, in a quarter of the time). The library's own configs keep the
-// reference's values, so a user who calls the library directly gets the published pipeline, and
-// `--reference-rules` gives the same from the programs. Each rule has an --x / --no-x pair.
+// together: against the previous defaults (the goal-state translation alone) it succeeds in more
+// cycles on domains 1-4 (p = 0.013), is the first setting with successes of distance babbling on
+// domain 5, and its domain-5 builds on the same data take a fifth of the time. The library's own
+// configs keep the reference's values for these rules, so a user who calls the library directly
+// gets the published model, and `--reference-rules` gives the same from the programs. Each on/off
+// rule has an --x / --no-x pair.
 #pragma once
 
 #include <algorithm>
@@ -26,7 +28,7 @@ namespace dpa_examples {
 struct ModelRules {
   bool resolve_conflicts = true;  // PreconditionSvmConfig::resolve_conflicts
   bool require_support = true;    // GroundingConfig::require_support
-  bool joint_support = false;     // GroundingConfig::require_joint_support (measured on domains 1-3 only)
+  bool joint_support = false;     // GroundingConfig::require_joint_support (off: no gain on domain 3)
   double symbol_coverage = 0;     // SymbolConfig::min_coverage (0 = the reference's duplicate test)
   double split_gap = 0;           // PartitionConfig::split_gap (0 = off, the reference)
   double reuse_settings = 0.25;   // PreconditionConfig::reuse_growth (0 = off: every build searches)
