@@ -44,10 +44,11 @@ struct GroundingConfig {
   // Joint support (needs require_support): a conjunction is kept only when one context state
   // satisfies all its symbols together, on the factors that have support. Per-symbol support lets
   // a precondition pair symbols that each hold in some start state but never in the same one: on
-  // domain 3, (go_right,go_up) learned from stops at x = 0.2 and 0.3 on the third floor and from
-  // x = 0.09 on other floors was grounded on "x = 0.09 and the third floor", where the world's
+  // domain 3, (go_right,go_up) learned from starts at x = 0.2 and 0.3 on the floor at y = 0.54 and
+  // at x = 0.09 on the floor at y = 0.31 was grounded on "x = 0.09 and y = 0.54", where the world's
   // option stops at the ladder at x = 0.2 instead, and every open-loop run of the task plan failed
-  // there. Off by default (the reference trusts the classifier's product of symbols).
+  // there. Off by default (the reference trusts the classifier's product of symbols); on domain 3
+  // it gained nothing (examples/results/joint-support-domain3/).
   bool require_joint_support = false;
   Index max_combinations = 4096;  // above this product, beam search over factors
   Index beam_width = 64;
