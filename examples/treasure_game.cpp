@@ -6,6 +6,7 @@
 //   treasure_game compare results-a/ results-b/   (an ablation: the same runs under other settings)
 // Every file is written atomically; a bad input ends with a message naming it and exit status 1.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -198,7 +199,10 @@ const std::vector<std::string>& metric_columns() {
       "target_plan_length", "target_attempts", "targets_untranslated", "targets_unsolved",  // exploration
       "targets_out_of_budget", "targets_at_start", "searches_out_of_time",
       "check_not_initiable", "check_goal_symbols_unmet", "check_goal_not_implied",        // why check runs failed
-      "time_discover", "time_collect", "time_abstraction", "time_plan", "time_check", "time_total"};
+      "pre_balanced_accuracy", "pre_recall", "pre_specificity",                         // fidelity: the last model
+      "effect_grounded", "effect_log_probability", "effect_top1", "effect_impossible",  //   on this cycle's data
+      "calibration_error", "reach_fraction", "reach_distance", "target_distance",        // ω^g and ω^EX in the world
+      "time_discover", "time_collect", "time_fidelity", "time_abstraction", "time_plan", "time_check", "time_total"};
   return columns;
 }
 
@@ -224,8 +228,20 @@ void fill(dpa::agent::CycleRecord& rec, const CycleReport& r) {
       .set("check_not_initiable", r.check_failures(PlanFailure::not_initiable))
       .set("check_goal_symbols_unmet", r.check_failures(PlanFailure::goal_symbols_unmet))
       .set("check_goal_not_implied", r.check_failures(PlanFailure::goal_not_implied))
+      .set("pre_balanced_accuracy", r.fidelity.precondition_balanced_accuracy())
+      .set("pre_recall", r.fidelity.precondition_recall())
+      .set("pre_specificity", r.fidelity.precondition_specificity())
+      .set("effect_grounded", r.fidelity.grounded_fraction())
+      .set("effect_log_probability", r.fidelity.effect_mean_log_probability())
+      .set("effect_top1", r.fidelity.effect_top1_accuracy())
+      .set("effect_impossible", dpa::agent::ModelFidelity::ratio(r.fidelity.impossible, r.fidelity.transitions_grounded))
+      .set("calibration_error", r.calibration_error())
+      .set("reach_fraction", r.reach.reached_fraction())
+      .set("reach_distance", r.reach.mean_distance())
+      .set("target_distance", r.reach.target_distance)
       .set("time_discover", r.seconds.discover)
       .set("time_collect", r.seconds.collect)
+      .set("time_fidelity", r.seconds.fidelity)
       .set("time_abstraction", r.seconds.abstraction)
       .set("time_plan", r.seconds.target + r.seconds.task)
       .set("time_check", r.seconds.check)
@@ -248,13 +264,21 @@ std::string one_line(const CycleReport& r) {
   for (auto f : {PlanFailure::not_initiable, PlanFailure::goal_symbols_unmet, PlanFailure::goal_not_implied})
     if (const int n = r.check_failures(f)) kinds.push_back(fmt::format("{} {}", n, dpa::agent::failure_name(f)));
   const std::string failures = kinds.empty() ? "" : fmt::format(" | failed: {}", fmt::join(kinds, ", "));
+  // How the previous model did on this cycle's data, and where the previous ω^EX ended.
+  const auto& f = r.fidelity;
+  std::string fidelity =
+      f.scored ? fmt::format(" | model: pre {:.3f} eff {:.3f}", f.precondition_balanced_accuracy(), f.effect_top1_accuracy())
+               : "";
+  if (r.reach.replays > 0)
+    fidelity += fmt::format(" reach {}/{} {:.2f}", r.reach.reached, r.reach.replays, r.reach.mean_distance());
   return fmt::format("cycle {:>2}: options {:>2} transitions {:>6} symbols {:>3} actions {:>4} | ω^EX {:>2}{} | ω^g {} | "
-                     "success {} ({}/{} runs, replanning {}/{}){} | {:.1f}s{}",
+                     "success {} ({}/{} runs, replanning {}/{}){}{} | {:.1f}s{}",
                      r.cycle + 1, r.options, r.transitions, r.symbols, r.actions, r.exploration_plan.size(), no_exploration,
-                     r.task_plan_found ? fmt::format("{:>2} options{}", r.task_plan.size(), r.goal_translated ? "*" : " ")
-                                       : (r.goal_symbols ? "no plan    " : "no goal    "),
+                     r.task_plan_found ? fmt::format("{:>2} options{} p {:.2f}", r.task_plan.size(), r.goal_translated ? "*" : " ",
+                                                     r.task_plan_probability)
+                                       : (r.goal_symbols ? "no plan           " : "no goal           "),
                      r.success() ? "yes" : "no ", r.check_successes, r.check_runs, r.replan_successes, r.replan_runs,
-                     failures, r.seconds.total, out_of_time);
+                     failures, fidelity, r.seconds.total, out_of_time);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -479,6 +503,85 @@ std::string outcome_table(const dpa::agent::Results& results) {
   return table;
 }
 
+// The mean of a column over a cell's trials at one cycle, skipping NaN (a figure the cycle could not
+// have: no previous model, no task plan); NaN when no trial has it.
+double mean_over_trials(const dpa::agent::Results& results, int d, int s, int cycle, std::string_view column) {
+  double sum = 0;
+  int n = 0;
+  for (int t = 0; t < results.grid().trials; ++t) {
+    const dpa::agent::Results::Key k{d, s, t, cycle};
+    if (!results.contains(k)) continue;
+    const double v = results.number(k, column);
+    if (std::isfinite(v)) sum += v, ++n;
+  }
+  return n ? sum / n : std::nan("");
+}
+
+// Model fidelity (agent/fidelity.hpp) per domain and strategy: the previous model on each cycle's
+// new data at the last cycle, the calibration of ω^g (|model probability - open-loop fraction| at the
+// last cycle, and the Brier score of the model's probability against every check run of every
+// cycle with a plan), and how often ω^EX reached its target; plus one chart per domain. Empty for
+// a grid recorded without the fidelity columns.
+std::string fidelity_summary(const dpa::agent::Results& results, const fs::path& folder) {
+  const auto& g = results.grid();
+  for (const char* c : {"pre_balanced_accuracy", "effect_top1", "calibration_error", "reach_fraction"})
+    if (dpa::agent::detail::position_of(g.columns, c) < 0) return {};
+  std::string table =
+      "| domain | strategy | preconditions: balanced accuracy | effects: top-1 | effects: mean ln p | effects: grounded | "
+      "ω^g: abs(p − f) | ω^g: Brier | ω^EX reached its target |\n|---|---|---|---|---|---|---|---|---|\n";
+  auto cell = [](double v, const char* format) { return std::isfinite(v) ? fmt::format(fmt::runtime(format), v) : std::string("–"); };
+  double brier_all = 0;
+  long long runs_all = 0;
+  const int last = g.cycles - 1;
+  for (std::size_t d = 0; d < g.domains.size(); ++d) {
+    std::vector<dpa::io::chart::Series> series;
+    for (std::size_t s = 0; s < g.strategies.size(); ++s) {
+      const int di = static_cast<int>(d), si = static_cast<int>(s);
+      // Brier over every check run of every cycle with ω^g: f (1 - p)^2 + (1 - f) p^2 per cycle.
+      double brier = 0, reached = 0, replays = 0;
+      long long runs = 0;
+      for (const auto& [k, values] : results.rows()) {
+        if (k.domain != di || k.strategy != si) continue;
+        const double err = results.number(k, "calibration_error");
+        if (std::isfinite(err)) {
+          const double p = results.number(k, "task_plan_probability"), f = results.number(k, "success_rate");
+          brier += f * (1 - p) * (1 - p) + (1 - f) * p * p;
+          ++runs;
+        }
+        const double r = results.number(k, "reach_fraction");
+        if (std::isfinite(r)) reached += r, ++replays;
+      }
+      brier_all += brier, runs_all += runs;
+      table += fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n", g.domains[d], g.strategies[s],
+                           cell(mean_over_trials(results, di, si, last, "pre_balanced_accuracy"), "{:.3f}"),
+                           cell(mean_over_trials(results, di, si, last, "effect_top1"), "{:.3f}"),
+                           cell(mean_over_trials(results, di, si, last, "effect_log_probability"), "{:.2f}"),
+                           cell(mean_over_trials(results, di, si, last, "effect_grounded"), "{:.3f}"),
+                           cell(mean_over_trials(results, di, si, last, "calibration_error"), "{:.2f}"),
+                           cell(runs ? brier / static_cast<double>(runs) : std::nan(""), "{:.3f}"),
+                           cell(replays ? reached / replays : std::nan(""), "{:.2f}"));
+      dpa::io::chart::Series pre{g.strategies[s] + " preconditions", {}, {}, {}, {}}, eff{g.strategies[s] + " effects", {}, {}, {}, {}};
+      pre.color = eff.color = dpa::io::chart::palette()[s % dpa::io::chart::palette().size()];
+      eff.dashed = true;
+      for (int c = 0; c < g.cycles; ++c) {
+        const double a = mean_over_trials(results, di, si, c, "pre_balanced_accuracy");
+        const double b = mean_over_trials(results, di, si, c, "effect_top1");
+        if (std::isfinite(a)) pre.x.push_back(c + 1), pre.y.push_back(a);
+        if (std::isfinite(b)) eff.x.push_back(c + 1), eff.y.push_back(b);
+      }
+      for (auto* line : {&pre, &eff})
+        if (!line->x.empty()) series.push_back(std::move(*line));
+    }
+    if (series.empty()) continue;
+    dpa::io::chart::line_chart(series, {.title = fmt::format("{}: the last model on each cycle's new data", g.domains[d]),
+                                        .y_label = "balanced accuracy (solid), top-1 (dashed)",
+                                        .width = 720})
+        .save(folder / fmt::format("chart-fidelity-{}.svg", g.domains[d]));
+  }
+  return table + fmt::format("\nBrier score of ω^g's model probability over all {} cycles with a plan: {}\n", runs_all,
+                             cell(runs_all ? brier_all / static_cast<double>(runs_all) : std::nan(""), "{:.3f}"));
+}
+
 // One SVG chart per domain (Figure 6: success ratio per cycle per strategy, 95% Wilson band) and a
 // summary table (markdown) of the success ratio at cycles 5, 10 and the last, with time per domain.
 std::string plot(const fs::path& folder) {
@@ -529,6 +632,9 @@ std::string plot(const fs::path& folder) {
         .save(folder / fmt::format("chart-{}.svg", g.domains[d]));
   }
   table += "\n" + outcome_table(results);
+  if (const auto fidelity = fidelity_summary(results, folder); !fidelity.empty())
+    table += "\nModel fidelity at the last cycle (the previous model on the cycle's new data; charts "
+             "chart-fidelity-<domain>.svg):\n\n" + fidelity;
   write_text(folder / "summary.md", table);
   return table;
 }

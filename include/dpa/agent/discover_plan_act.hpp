@@ -6,8 +6,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -18,6 +20,7 @@
 #include <fmt/format.h>
 
 #include "dpa/abstraction/abstraction.hpp"
+#include "dpa/agent/fidelity.hpp"
 #include "dpa/agent/goal_selector.hpp"
 #include "dpa/agent/plan_trace.hpp"
 #include "dpa/agent/state_to_symbols.hpp"
@@ -125,6 +128,15 @@ struct CycleReport {
   std::vector<PlanTrace> check_traces;  // one per open-loop check run: where ω^g parted from the model
   int replan_runs = 0, replan_successes = 0;
   double mean_replans = 0;
+  // How well the previous cycle's model predicted this cycle's new data (prequential), and whether
+  // the previous cycle's ω^EX, replayed at the start of collection, reached its target symbols.
+  ModelFidelity fidelity;
+  ExplorationReach reach;
+  // |model probability of ω^g − fraction of the open-loop runs that reached the goal|; NaN without ω^g.
+  double calibration_error() const {
+    return task_plan_found && check_runs > 0 ? std::abs(task_plan_probability - success_rate())
+                                             : std::numeric_limits<double>::quiet_NaN();
+  }
   bool success() const { return check_successes > 0; }  // the published driver's score
   double success_rate() const { return check_runs ? double(check_successes) / check_runs : 0.0; }
   double replan_success_rate() const { return replan_runs ? double(replan_successes) / replan_runs : 0.0; }
@@ -134,7 +146,7 @@ struct CycleReport {
                                           [f](const PlanTrace& t) { return t.failure() == f; }));
   }
   struct Seconds {
-    double discover = 0, collect = 0, abstraction = 0, target = 0, task = 0, check = 0, total = 0;
+    double discover = 0, collect = 0, fidelity = 0, abstraction = 0, target = 0, task = 0, check = 0, total = 0;
   } seconds;
 };
 
@@ -216,15 +228,23 @@ public:
       if (!options_.empty()) {
         auto collect = config_.collect;
         collect.first_episode = episodes_;
-        auto data = options::collect(env_, options_, collect, rng, plan_);
+        options::CollectStats stats;
+        auto data = options::collect(env_, options_, collect, rng, plan_, &stats);
         episodes_ += collect.episodes;
         r.new_transitions = data.transitions.size();
+        r.seconds.collect = w.seconds();
+        // Before the new data joins: how well the last model predicts it. Measures only (no draws).
+        detail::Stopwatch f;
+        if (model_) {
+          r.fidelity = score_model(*model_, data.initiation, data.transitions, model_options_);
+          r.reach = exploration_reach(*model_, stats);
+        }
+        r.seconds.fidelity = f.seconds();
         initiation_.append(data.initiation);
         transitions_.append(data.transitions);
       }
       r.transitions = transitions_.size();
       r.initiation = initiation_.size();
-      r.seconds.collect = w.seconds();
     }
     // 3. rebuild the model on all data. Too little data (the first cycles) is not an error of the
     // loop: the cycle scores 0 and the next one explores from the reset state.
@@ -238,6 +258,7 @@ public:
       try {
         if (transitions_.empty()) fail("no transition data yet");
         model_.emplace(abstraction_.build(initiation_, transitions_, rng, previous ? &*previous : nullptr));
+        model_options_ = static_cast<OptionId>(options_.size());
         r.model_built = true;
       } catch (const Error& e) {
         r.model_error = e.what();
@@ -362,6 +383,8 @@ private:
 
   void plan_target(const Model& m, Rng& rng, CycleReport& r) {
     target_problem_.reset();
+    target_symbols_.clear();
+    target_distance_ = std::numeric_limits<double>::quiet_NaN();
     if (config_.target_attempts == 0) return;
     const Points visited = detail::visited_states(transitions_);
     const Experience experience{transitions_, config_.selector_origin};
@@ -385,6 +408,8 @@ private:
         continue;
       }
       plan_ = options_of(m, *plan);
+      target_symbols_ = t->symbols;
+      target_distance_ = (*target - detail::origin_of(experience)).norm();
       r.target = std::move(target);
       r.target_symbols = t->symbols;
       r.target_score = t->score;
@@ -448,6 +473,20 @@ private:
       if (plan && !plan->empty()) return plan;
     }
     return std::nullopt;
+  }
+
+  // Where the replays of ω^EX in this cycle's collection ended, read with the model that planned it.
+  ExplorationReach exploration_reach(const Model& m, const options::CollectStats& stats) const {
+    ExplorationReach out;
+    out.target_distance = target_distance_;
+    if (target_symbols_.empty()) return out;
+    for (std::size_t e = 0; e < stats.plan_ends.size(); ++e) {
+      const State& end = stats.plan_ends[e];
+      ++out.replays;
+      out.reached += std::all_of(target_symbols_.begin(), target_symbols_.end(), [&](int id) { return m.holds(id, end); });
+      out.distance_sum += (end - stats.plan_starts[e]).norm();
+    }
+    return out;
   }
 
   // Any-of-N and fraction of N open-loop runs from a plain reset, each traced; then the
@@ -550,6 +589,9 @@ private:
   std::optional<planning::Plan> task_plan_bits_;
   std::vector<int> task_goal_symbols_;  // the goal of task_problem_
   std::vector<OptionId> plan_;       // ω^EX for the next cycle
+  std::vector<int> target_symbols_;  // its goal in the model that planned it
+  double target_distance_ = std::numeric_limits<double>::quiet_NaN();  // its target's distance from the origin
+  OptionId model_options_ = 0;       // options known when model_ was built
   std::vector<OptionId> task_plan_;  // ω^g of the last cycle
   std::int64_t episodes_ = 0;
   int cycle_ = 0;

@@ -20,6 +20,7 @@ struct Series {
   std::vector<double> x, y;
   std::vector<double> low{}, high{};  // the band; both empty = no band
   std::string color{};                // empty = the next colour of the palette
+  bool dashed = false;                // a dashed line (two measures of one series in one chart)
 };
 
 struct ChartConfig {
@@ -128,12 +129,14 @@ inline svg::Document line_chart(const std::vector<Series>& series, const ChartCo
     g.title(s.name);
     std::vector<svg::Point> pts;
     for (std::size_t i = 0; i < s.x.size(); ++i) pts.push_back({X(s.x[i]), Y(s.y[i])});
-    g.add(svg::polyline(pts)).stroke(color, 2);
+    auto& line = g.add(svg::polyline(pts)).stroke(color, 2);
+    if (s.dashed) line.attr("stroke-dasharray", "6 4");
     for (std::size_t i = 0; i < pts.size(); ++i)
       g.add(svg::circle(pts[i].x, pts[i].y, 3)).fill(color).title(fmt::format("{} at {}: {}", s.name, s.x[i], s.y[i]));
     // legend
     const double ly = top + 10 + 20 * static_cast<double>(k);
-    doc.add(svg::line(left + pw + 14, ly, left + pw + 38, ly)).stroke(color, 2);
+    auto& key = doc.add(svg::line(left + pw + 14, ly, left + pw + 38, ly)).stroke(color, 2);
+    if (s.dashed) key.attr("stroke-dasharray", "6 4");
     doc.add(svg::text(left + pw + 44, ly + 4, s.name, 12));
   }
   return doc;

@@ -41,6 +41,9 @@ struct CollectStats {
   int goals = 0;                   // episodes that reached the task goal
   std::int64_t primitive_steps = 0;
   std::vector<Index> plan_rows;    // transition rows that came from the exploration plan
+  // Per episode that replayed a non-empty exploration plan: its reset state and the state the
+  // replay ended in (where the plan carried the agent before the random walk).
+  std::vector<State> plan_starts, plan_ends;
 };
 
 // Runs the episodes. Every transition row's initial state is recorded with begin_episode() right
@@ -139,6 +142,10 @@ CollectedData collect(Env& env, const OptionSet& options, const CollectConfig& c
         ++st.executions;
       }
       if (config.stop_at_goal && env.goal_reached()) { over = true; break; }
+    }
+    if (!exploration_plan.empty()) {
+      st.plan_starts.push_back(start);
+      st.plan_ends.push_back(env.state());
     }
     for (int t = 0; t < config.steps && !over; ++t) {
       executable_under(detail::available_mask(env), executable);

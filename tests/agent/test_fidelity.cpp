@@ -1,0 +1,183 @@
+// Model fidelity (agent/fidelity.hpp) on worlds whose answers can be computed by hand: a model
+// written out for a corridor of three cells, scored on data chosen so that every figure is known,
+// and the loop on the switch corridor, whose model of a deterministic world must predict it.
+#include <dpa/agent/fidelity.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include <dpa/abstraction/operators.hpp>
+#include <dpa/agent/discover_plan_act.hpp>
+#include <dpa/learn/dbscan.hpp>
+#include <dpa/learn/kde.hpp>
+
+#include "abstraction/corridor.hpp"
+#include "agent/switch_corridor.hpp"
+
+namespace {
+
+// A symbol that holds on [lo, hi] of variable 0 (log density 0 there, -inf elsewhere).
+struct IntervalSymbol {
+  double lo, hi;
+  int factor() const { return 0; }
+  double log_density_floor() const { return 0; }
+  Eigen::VectorXd log_densities(const dpa::Points& X) const {
+    Eigen::VectorXd out(X.cols());
+    for (dpa::Index c = 0; c < X.cols(); ++c)
+      out(c) = X(0, c) >= lo && X(0, c) <= hi ? 0.0 : -std::numeric_limits<double>::infinity();
+    return out;
+  }
+};
+
+// The corridor x in {0, 0.5, 1} with one symbol per cell (0, 1, 2) and two options: right (0) and
+// left (1). The model says: right from cell 0 reaches cell 1; right from cell 1 reaches cell 2 half
+// the time and fails otherwise; left from cell 2 reaches cell 1. It knows nothing of left elsewhere.
+struct CorridorModel {
+  std::vector<IntervalSymbol> symbols{{-0.1, 0.1}, {0.4, 0.6}, {0.9, 1.1}};
+  std::vector<dpa::abstraction::GroundedAction> actions_;
+  struct Vocabulary {
+    std::vector<int> on_factor(int) const { return {0, 1, 2}; }
+  } vocabulary_;
+  std::vector<int> factors_{0};
+
+  CorridorModel() {
+    using dpa::abstraction::GroundedAction;
+    using dpa::abstraction::GroundedOutcome;
+    auto move = [](int from, int to, double p) {
+      GroundedOutcome o;
+      o.outcome = 0;
+      o.probability = p;
+      o.add = {to};
+      o.del = {from};
+      return o;
+    };
+    GroundedOutcome failure;
+    failure.probability = 0.5;
+    actions_.push_back(GroundedAction{0, 0, 0, 0, {0}, 1.0, {move(0, 1, 1.0)}});
+    actions_.push_back(GroundedAction{1, 0, 1, 1, {1}, 0.5, {failure, move(1, 2, 0.5)}});
+    actions_.push_back(GroundedAction{2, 1, 2, 0, {2}, 1.0, {move(2, 1, 1.0)}});
+  }
+  std::size_t symbol_count() const { return symbols.size(); }
+  const IntervalSymbol& symbol(int id) const { return symbols[static_cast<std::size_t>(id)]; }
+  const Vocabulary& vocabulary() const { return vocabulary_; }
+  const std::vector<int>& factors() const { return factors_; }
+  const std::vector<dpa::abstraction::GroundedAction>& actions() const { return actions_; }
+  const dpa::abstraction::GroundedAction& action(std::size_t k) const { return actions_[k]; }
+  dpa::OptionId option_of(std::size_t k) const { return actions_[k].option; }
+};
+
+dpa::State at(double x) { return dpa::State{{x}}; }
+
+}  // namespace
+
+TEST_CASE("score_model: precondition and effect figures on a corridor computed by hand", "[fidelity]") {
+  const CorridorModel model;
+  // Initiation: at each cell both options' feasibility. Right can start in cells 0 and 1, left in
+  // cells 1 and 2. The model predicts right in cells 0 and 1 (true positives 2 of 2, no false
+  // positive in cell 2) and left in cell 2 only (1 of 2 feasible, no false positive in cell 0).
+  dpa::InitiationData initiation(1);
+  for (double x : {0.0, 0.5, 1.0}) {
+    initiation.append(at(x), 0, x < 0.9);
+    initiation.append(at(x), 1, x > 0.1);
+  }
+  // Transitions: right 0 -> 0.5 (predicted with 1), right 0.5 -> 1 (predicted with 0.5, tied with
+  // the failure: not a top-1 hit), left 1 -> 0.5 (1), left 0.5 -> 0 (the model has no left action in
+  // cell 1: not grounded), right 0 -> 1 (the model gives it 0: impossible), and an option the model
+  // was built without (id 2, left out).
+  dpa::TransitionData transitions(1);
+  transitions.append(0, at(0.0), at(0.5), -1);
+  transitions.append(0, at(0.5), at(1.0), -1);
+  transitions.append(1, at(1.0), at(0.5), -1);
+  transitions.append(1, at(0.5), at(0.0), -1);
+  transitions.append(0, at(0.0), at(1.0), -1);
+  transitions.append(2, at(0.0), at(0.5), -1);
+  const auto f = dpa::agent::score_model(model, initiation, transitions, 2);
+  REQUIRE(f.scored);
+  CHECK(f.initiation_rows == 6);
+  CHECK(f.feasible_rows == 4);
+  CHECK(f.feasible_predicted == 3);
+  CHECK(f.infeasible_rows == 2);
+  CHECK(f.infeasible_predicted == 0);
+  CHECK(f.precondition_recall() == Approx(0.75));
+  CHECK(f.precondition_specificity() == Approx(1.0));
+  CHECK(f.precondition_balanced_accuracy() == Approx(0.875));
+  CHECK(f.transitions == 5);
+  CHECK(f.transitions_grounded == 4);
+  CHECK(f.grounded_fraction() == Approx(0.8));
+  CHECK(f.top1_hits == 2);
+  CHECK(f.impossible == 1);
+  CHECK(f.effect_top1_accuracy() == Approx(0.5));
+  const double expected = (std::log(1.0) + std::log(0.5) + std::log(1.0) + std::log(dpa::agent::fidelity_probability_floor)) / 4;
+  CHECK(f.effect_mean_log_probability() == Approx(expected));
+}
+
+TEST_CASE("score_model: a figure without data is NaN, not a number that looks measured", "[fidelity]") {
+  const CorridorModel model;
+  const auto f = dpa::agent::score_model(model, dpa::InitiationData(1), dpa::TransitionData(1), 2);
+  CHECK(f.scored);
+  CHECK(std::isnan(f.precondition_balanced_accuracy()));
+  CHECK(std::isnan(f.effect_top1_accuracy()));
+  CHECK(std::isnan(f.effect_mean_log_probability()));
+  CHECK(std::isnan(dpa::agent::ExplorationReach{}.reached_fraction()));
+}
+
+TEST_CASE("score_model: states in two dimensions must agree", "[fidelity]") {
+  const CorridorModel model;
+  dpa::InitiationData initiation(2);
+  initiation.append(dpa::State{{0.0, 0.0}}, 0, true);
+  dpa::TransitionData transitions(1);
+  transitions.append(0, at(0.0), at(0.5), -1);
+  CHECK_THROWS_AS(dpa::agent::score_model(model, initiation, transitions, 2), dpa::Error);
+}
+
+namespace {
+
+using KnnAbstraction = dpa::AbstractionType<dpa::test::KnnClassifier, dpa::learn::GaussianKde, dpa::learn::Dbscan>;
+using Loop = dpa::agent::DiscoverPlanActType<dpa::test::SwitchCorridor, KnnAbstraction, dpa::planning::DeterminizedAStar,
+                                             dpa::agent::DistanceGoalBabbling>;
+
+}  // namespace
+
+TEST_CASE("The loop scores each cycle's model on the next cycle's data; a deterministic world is predicted", "[fidelity]") {
+  dpa::agent::DiscoverPlanActConfig c;
+  c.discovery.steps = 30;
+  c.collect.episodes = 4;
+  c.collect.steps = 20;
+  c.target_attempts = 5;
+  c.check_runs = 5;
+  c.replan_runs = 5;
+  dpa::test::KnnClassifier target;
+  target.k = 1;
+  Loop loop(dpa::test::SwitchCorridor{}, KnnAbstraction{}, dpa::planning::DeterminizedAStar{},
+            dpa::agent::DistanceGoalBabbling{}, c, target);
+  dpa::Rng rng(17);
+  const auto reports = loop.run(6, rng);
+  CHECK_FALSE(reports.front().fidelity.scored);  // no model before the first cycle
+  for (std::size_t k = 1; k < reports.size(); ++k) {
+    const auto& f = reports[k].fidelity;
+    INFO("cycle " << k + 1);
+    REQUIRE(f.scored);
+    // Every new row of the options the last model knew is scored.
+    CHECK(f.initiation_rows > 0);
+    CHECK(f.transitions > 0);
+    CHECK(f.transitions <= static_cast<dpa::Index>(reports[k].new_transitions));
+  }
+  // By the last cycle the corridor's ten states are all known and every option is deterministic.
+  const auto& last = reports.back();
+  CHECK(last.fidelity.precondition_balanced_accuracy() == Approx(1.0));
+  CHECK(last.fidelity.grounded_fraction() == Approx(1.0));
+  CHECK(last.fidelity.effect_top1_accuracy() == Approx(1.0));
+  CHECK(last.fidelity.impossible == 0);
+  // ω^EX of the cycle before was replayed in each collection episode and reached its target.
+  REQUIRE_FALSE(reports[last.cycle - 1].exploration_plan.empty());
+  CHECK(last.reach.replays == c.collect.episodes);
+  CHECK(last.reach.reached == last.reach.replays);
+  CHECK(last.reach.mean_distance() > 0);
+  CHECK(last.reach.target_distance > 0);
+  // The deterministic world is what the model says: its plan probability is the observed fraction.
+  REQUIRE(last.task_plan_found);
+  CHECK(last.calibration_error() == Approx(std::abs(last.task_plan_probability - last.success_rate())));
+}
