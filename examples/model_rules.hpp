@@ -29,13 +29,19 @@ struct ModelRules {
   bool resolve_conflicts = true;  // PreconditionSvmConfig::resolve_conflicts
   bool require_support = true;    // GroundingConfig::require_support
   bool joint_support = false;     // GroundingConfig::require_joint_support (off: no gain on domain 3)
-  double symbol_coverage = 0;     // SymbolConfig::min_coverage (0 = the reference's duplicate test)
+  bool mutual_symbols = true;     // SymbolConfig::identity = mutual_coverage (off: mean_and_range)
+  bool observed_grounding = true; // GroundingConfig::evidence_rows = 2 (off: 0)
   double split_gap = 0;           // PartitionConfig::split_gap (0 = off, the reference)
   double reuse_settings = 0.25;   // PreconditionConfig::reuse_growth (0 = off: every build searches)
   bool reuse_sigmoid = true;      // PreconditionConfig::reuse_sigmoid
 
   static ModelRules reference() {
-    return {.resolve_conflicts = false, .require_support = false, .reuse_settings = 0, .reuse_sigmoid = false};
+    return {.resolve_conflicts = false,
+            .require_support = false,
+            .mutual_symbols = false,
+            .observed_grounding = false,
+            .reuse_settings = 0,
+            .reuse_sigmoid = false};
   }
 
   // The library settings; the Abstraction's constructor refuses inconsistent ones (reuse_sigmoid
@@ -43,7 +49,9 @@ struct ModelRules {
   void apply(dpa::AbstractionConfig& config, dpa::learn::PreconditionSvmConfig& svm) const {
     config.grounding.require_support = require_support;
     config.grounding.require_joint_support = joint_support;
-    config.symbols.min_coverage = symbol_coverage;
+    config.symbols.identity =
+        mutual_symbols ? dpa::abstraction::SymbolIdentity::mutual_coverage : dpa::abstraction::SymbolIdentity::mean_and_range;
+    config.grounding.evidence_rows = observed_grounding ? 2 : 0;
     config.partition.split_gap = split_gap;
     config.precondition.reuse_growth = reuse_settings;
     config.precondition.reuse_sigmoid = reuse_sigmoid;
@@ -67,10 +75,12 @@ class RuleOptions {
          "a precondition (or goal) symbol must hold in one of its partition's (goal's) own states");
     flag("--joint-support", rules.joint_support, ref.joint_support,
          "with --require-support, a precondition (or goal) must hold as a whole in one of those states");
-    value("--symbol-coverage", rules.symbol_coverage, ref.symbol_coverage,
-          "a candidate symbol joins an existing one only if that one holds in this fraction of its samples "
-          "(0 = off, the reference's test)")
-        ->check(CLI::Range(0.0, 1.0));
+    flag("--mutual-symbols", rules.mutual_symbols, ref.mutual_symbols,
+         "two candidate symbols are one when each holds on half the other's samples (off: the reference's "
+         "means within 0.1 and ranges meeting)");
+    flag("--observed-grounding", rules.observed_grounding, ref.observed_grounding,
+         "an action takes its probabilities and outcomes from the recorded data where they saw its precondition "
+         "(off: the classifier's score and the partition-wide frequencies)");
     value("--split-gap", rules.split_gap, ref.split_gap,
           "cut an effect cluster where its start regions end more than this far apart (0 = off)")
         ->check(CLI::NonNegativeNumber);

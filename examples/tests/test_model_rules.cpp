@@ -42,7 +42,8 @@ TEST_CASE("model rules: the programs' defaults are the recommended rules", "[exa
   CHECK(p.rules.reuse_settings == 0.25);
   CHECK(p.rules.reuse_sigmoid);
   CHECK(p.rules.split_gap == 0);
-  CHECK(p.rules.symbol_coverage == 0);
+  CHECK(p.rules.mutual_symbols);
+  CHECK(p.rules.observed_grounding);
   CHECK(p.narrow_goal);
   CHECK(p.goal_states == 5);
 
@@ -53,6 +54,8 @@ TEST_CASE("model rules: the programs' defaults are the recommended rules", "[exa
   CHECK(config.grounding.require_support);
   CHECK(config.precondition.reuse_growth == 0.25);
   CHECK(config.precondition.reuse_sigmoid);
+  CHECK(config.symbols.identity == dpa::abstraction::SymbolIdentity::mutual_coverage);
+  CHECK(config.grounding.evidence_rows == 2);
 }
 
 TEST_CASE("model rules: --reference-rules turns off every rule not given, in any order", "[examples][rules]") {
@@ -61,6 +64,8 @@ TEST_CASE("model rules: --reference-rules turns off every rule not given, in any
   CHECK_FALSE(ref.rules.require_support);
   CHECK(ref.rules.reuse_settings == 0);
   CHECK_FALSE(ref.rules.reuse_sigmoid);
+  CHECK_FALSE(ref.rules.mutual_symbols);
+  CHECK_FALSE(ref.rules.observed_grounding);
   CHECK_FALSE(ref.narrow_goal);
   CHECK(ref.goal_states == 0);
 
@@ -71,6 +76,8 @@ TEST_CASE("model rules: --reference-rules turns off every rule not given, in any
   CHECK(ref.rules.require_support == library.grounding.require_support);
   CHECK(ref.rules.reuse_settings == library.precondition.reuse_growth);
   CHECK(ref.rules.reuse_sigmoid == library.precondition.reuse_sigmoid);
+  CHECK(library.symbols.identity == dpa::abstraction::SymbolIdentity::mean_and_range);
+  CHECK(library.grounding.evidence_rows == 0);
 
   for (const auto& args : {std::vector<std::string>{"--reference-rules", "--resolve-conflicts", "--goal-states", "3"},
                            std::vector<std::string>{"--resolve-conflicts", "--goal-states", "3", "--reference-rules"}}) {

@@ -181,12 +181,17 @@ TEST_CASE("pipeline: bad inputs are errors that say what is wrong", "[abstractio
     id3.append(State{{0.1, 0.0, 0.0}}, 0, true);
     CHECK_THROWS_WITH(abstraction.build(id3, c.td, rng), Catch::Contains("dimension 3"));
   }
-  SECTION("a symbol coverage outside [0, 1]") {
+  SECTION("a symbol coverage outside (0, 1]") {
     dpa::AbstractionConfig config;
-    config.symbols.min_coverage = 1.5;
-    CHECK_THROWS_WITH(KnnAbstraction(config), Catch::Contains("min_coverage 1.5"));
-    config.symbols.min_coverage = std::nan("");
-    CHECK_THROWS_WITH(KnnAbstraction(config), Catch::Contains("must be in [0, 1]"));
+    config.symbols.coverage = 1.5;
+    CHECK_THROWS_WITH(KnnAbstraction(config), Catch::Contains("coverage 1.5"));
+    config.symbols.coverage = std::nan("");
+    CHECK_THROWS_WITH(KnnAbstraction(config), Catch::Contains("must be in (0, 1]"));
+  }
+  SECTION("negative evidence rows") {
+    dpa::AbstractionConfig config;
+    config.grounding.evidence_rows = -1;
+    CHECK_THROWS_WITH(KnnAbstraction(config), Catch::Contains("evidence_rows -1"));
   }
   SECTION("every mask empty") {
     dpa::TransitionData still(2);

@@ -71,7 +71,7 @@ TEST_CASE("symbols: de-duplication compares mean vectors and ranges", "[abstract
   CHECK_FALSE(v[0].holds(dpa::State{{0.9, 0.1, 0.0}}));
 }
 
-TEST_CASE("symbols: with min_coverage a narrow symbol does not swallow a wider candidate", "[abstraction][symbols]") {
+TEST_CASE("symbols: under mutual coverage a narrow symbol does not swallow a wider candidate", "[abstraction][symbols]") {
   // Stops at x = 0.62 on three floors and at 0.645 on a fourth, one outcome (a fifth of its rows at
   // 0.645), after a symbol of the 0.62 stops alone: the means are 0.005 apart and the ranges meet.
   Points wide_points(1, 10);
@@ -90,24 +90,27 @@ TEST_CASE("symbols: with min_coverage a narrow symbol does not swallow a wider c
   merged.add(narrow(), reference);
   CHECK(merged.add(wide(), reference) == 0);  // the reference's test: taken for the narrow one
   CHECK(merged.size() == 1);
+  CHECK_FALSE(merged[0].holds(at_gold));  // and the gold's position has no symbol
 
-  SymbolConfig covering;
-  covering.min_coverage = 0.95;
-  CHECK(narrow().coverage_of(wide().samples()) < 0.95);  // about a fifth of the wide samples lie at 0.645
+  SymbolConfig mutual;
+  mutual.identity = dpa::abstraction::SymbolIdentity::mutual_coverage;
+  CHECK(narrow().coverage_of(wide().samples()) > 0.5);  // most wide samples lie at 0.62 ...
   CHECK(wide().coverage_of(narrow().samples()) == 1.0);
+  // ... so the two are one symbol, and the wider one, fitted from more rows, stands for both.
   Vocabulary<Kde> kept;
-  kept.add(narrow(), covering);
-  const int w = kept.add(wide(), covering);
-  CHECK(w == 1);
-  CHECK(kept[static_cast<std::size_t>(w)].holds(at_gold));
-  // The same distribution drawn with another stream still is one symbol.
-  CHECK(kept.add(symbol(0, {0}, {0.620}, 3, 0.002), covering) == 0);
+  kept.add(narrow().with_support(1), mutual);
+  CHECK(kept.add(wide().with_support(10), mutual) == 0);
+  CHECK(kept.size() == 1);
+  CHECK(kept[0].holds(at_gold));
+  CHECK(kept[0].support() == 10);
+  // In the other order the first already is the better supported one and stays.
+  Vocabulary<Kde> other;
+  other.add(wide().with_support(10), mutual);
+  CHECK(other.add(narrow().with_support(1), mutual) == 0);
+  CHECK(other[0].holds(at_gold));
+  // Two places side by side (each holds on none of the other's samples) stay two symbols.
+  CHECK(kept.add(symbol(0, {0}, {0.645}, 3, 0.002).with_support(5), mutual) == 1);
   CHECK(kept.size() == 2);
-  // A candidate inside an existing symbol joins it: the wide one first, then the narrow one.
-  Vocabulary<Kde> inside;
-  inside.add(wide(), covering);
-  CHECK(inside.add(narrow(), covering) == 0);
-  CHECK(inside.size() == 1);
 }
 
 TEST_CASE("grounding: pruning, full product and beam find the same accepted conjunction", "[abstraction][grounding]") {

@@ -22,6 +22,7 @@
 #include "dpa/abstraction/factors.hpp"
 #include "dpa/abstraction/goal.hpp"
 #include "dpa/abstraction/grounding.hpp"
+#include "dpa/abstraction/observation.hpp"
 #include "dpa/abstraction/operators.hpp"
 #include "dpa/abstraction/partition.hpp"
 #include "dpa/abstraction/precondition.hpp"
@@ -297,8 +298,10 @@ public:
         clusterer_(std::move(clusterer)),
         start_clusterer_(std::move(start_clusterer)) {
     check_precondition_config(config_.precondition);
-    const double c = config_.symbols.min_coverage;
-    if (!(c >= 0 && c <= 1)) fail("AbstractionConfig: symbols.min_coverage {} must be in [0, 1]", c);
+    const double c = config_.symbols.coverage;
+    if (!(c > 0 && c <= 1)) fail("AbstractionConfig: symbols.coverage {} must be in (0, 1]", c);
+    if (config_.grounding.evidence_rows < 0)
+      fail("AbstractionConfig: grounding.evidence_rows {} must be >= 0", config_.grounding.evidence_rows);
     if (config_.grounding.require_joint_support && !config_.grounding.require_support)
       fail("AbstractionConfig: grounding.require_joint_support needs grounding.require_support");
   }
@@ -437,6 +440,8 @@ public:
       std::vector<std::vector<GroundedAction>> per(m.partitions_.size());
       std::vector<SearchStats> stats(m.partitions_.size());
       const Index context_size = std::max(config_.grounding.prune_context, config_.symbols.samples);
+      std::optional<ObservedData> observed;
+      if (config_.grounding.evidence_rows > 0) observed.emplace(m.vocabulary_, m.factors_.size(), transitions, initiation);
       parallel_for_in_order(by_size, threads, [&](Index i) {
         const auto k = static_cast<std::size_t>(i);
         Rng r = task_rng(seed, Stage::grounding, static_cast<std::uint64_t>(i));
@@ -446,13 +451,11 @@ public:
           std::vector<Index> picked;
           for (Index p : pick) picked.push_back(rows[static_cast<std::size_t>(p)]);
           const Points context = gather(transitions.states(), picked);
-          std::vector<Points> outcome_starts;
-          if (config_.grounding.condition_outcomes)
-            for (const auto& o : m.partitions_[k].outcomes)
-              outcome_starts.push_back(gather(transitions.states(), evenly_spaced(o.rows, config_.grounding.condition_rows)));
+          std::optional<PartitionEvidence> evidence;
+          if (observed) evidence.emplace(observed->evidence(m.partitions_[k]));
           per[k] = ground_partition(m.partitions_[k], static_cast<int>(k), m.preconditions_[k], m.effects_[k],
                                     m.add_lists_[k], m.factors_, m.vocabulary_, context, config_.grounding, &stats[k],
-                                    outcome_starts);
+                                    evidence ? &*evidence : nullptr);
         });
       });
       for (std::size_t k = 0; k < per.size(); ++k) {

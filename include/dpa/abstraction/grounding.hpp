@@ -53,15 +53,16 @@ struct GroundingConfig {
   Index max_combinations = 4096;  // above this product, beam search over factors
   Index beam_width = 64;
   Index batch = 64;  // conjunctions per classifier call
-  // Outcome probabilities of a grounded action from the partition's rows whose start states satisfy
-  // its precondition symbols, instead of the partition-wide frequencies. A partition merges effect
-  // clusters whose start sets overlap, so its outcomes can come from different places:
-  // (go_down,go_up) one step below the top of a ladder stays at the top, from lower in the shaft it
-  // lands on the floor. Grounded on "y on the floor", the partition-wide mix would let a planner
-  // climb from the floor to the top with a down move. Off = the reference's partition-wide numbers.
-  bool condition_outcomes = true;
-  // Start states per outcome used for that count (evenly spaced rows when an outcome has more).
-  Index condition_rows = 200;
+  // Probabilities from the data as the model observes them (observation.hpp), instead of the
+  // classifier's mean over symbol samples and the partition-wide outcome frequencies: a conjunction
+  // observed in at least this many of the option's recorded steps (and some of its executions)
+  // succeeds with the share of those steps in which the option could start times the share of its
+  // executions there that followed this partition, and ends in the symbols those executions were
+  // observed to end in; the conjunctions the partition's own executions started in are actions too.
+  // The classifier's score independently combines symbols whose samples it never saw together and
+  // Platt's sigmoid rarely says 1 inside a region, so deterministic moves came out with failure
+  // outcomes of 0.2-0.9. 0 = off (the reference).
+  Index evidence_rows = 0;
 };
 
 struct Conjunction {

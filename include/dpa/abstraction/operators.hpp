@@ -5,6 +5,9 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
 #include <optional>
 #include <span>
 #include <vector>
@@ -12,6 +15,7 @@
 #include "dpa/abstraction/effect.hpp"
 #include "dpa/abstraction/factors.hpp"
 #include "dpa/abstraction/grounding.hpp"
+#include "dpa/abstraction/observation.hpp"
 #include "dpa/abstraction/precondition.hpp"
 #include "dpa/abstraction/symbols.hpp"
 #include "dpa/core/error.hpp"
@@ -69,32 +73,83 @@ void outcome_literals(const FactorSet& factors, const Vocabulary<Density>& vocab
   std::sort(out.del.begin(), out.del.end());
 }
 
-// Per outcome j of a conjunction's action: how many of `outcome_starts[j]` (start states of the
-// outcome's rows, full dimension) satisfy every symbol of the conjunction. `holds` caches, per
-// symbol id, which of those states it holds in.
+// What the data say about a conjunction of one partition, where they observed it
+// (GroundingConfig::evidence_rows): the states of the option's recorded steps and executions in
+// which every symbol of the conjunction was the one observed on its factor.
+struct ObservedOutcomes {
+  // The share of those steps in which the option could start, times the share of its executions
+  // there that followed this partition: the chance that the action does what it says.
+  double success = 0;
+  struct End {
+    std::size_t outcome;    // the partition's outcome
+    std::vector<int> add;   // the symbols its executions were observed to end in, per changed factor
+    double share;           // of this partition's executions there
+  };
+  std::vector<End> ends;
+};
+
+// Nullopt when fewer than `min_rows` recorded steps or no execution of the option matched.
+// `pre_factors`: the conjunction's factors, one symbol each in `symbols`. An end factor observed
+// without a symbol keeps the outcome's own add symbol.
 template <typename Density>
-std::vector<Index> covered_rows(const std::vector<int>& symbols, const Vocabulary<Density>& vocabulary,
-                                const std::vector<Points>& outcome_starts,
-                                std::vector<std::vector<std::vector<char>>>& holds) {
-  std::vector<Index> counts(outcome_starts.size(), 0);
-  for (int id : symbols) {
-    auto& h = holds[static_cast<std::size_t>(id)];
-    if (!h.empty()) continue;
-    for (const Points& starts : outcome_starts) h.push_back(vocabulary[static_cast<std::size_t>(id)].holds_in(starts));
-  }
-  for (std::size_t j = 0; j < outcome_starts.size(); ++j)
-    for (Index c = 0; c < outcome_starts[j].cols(); ++c) {
-      bool all = true;
-      for (int id : symbols) all = all && holds[static_cast<std::size_t>(id)][j][static_cast<std::size_t>(c)];
-      counts[j] += all;
+std::optional<ObservedOutcomes> observed_outcomes(const PartitionEvidence& evidence, std::span<const int> pre_factors,
+                                                  std::span<const int> symbols, const FactorSet& factors,
+                                                  const std::vector<Effect<Density>>& effects,
+                                                  const std::vector<std::vector<int>>& add_lists, Index min_rows) {
+  auto matches = [&](int state) {
+    const auto& s = (*evidence.states)[state];
+    for (std::size_t k = 0; k < pre_factors.size(); ++k)
+      if (s[static_cast<std::size_t>(pre_factors[k])] != symbols[k]) return false;
+    return true;
+  };
+  auto total = [&](const std::vector<StateCount>& counts) {
+    Index n = 0;
+    for (const auto& sc : counts) n += matches(sc.state) ? sc.count : 0;
+    return n;
+  };
+  const Index feasible = total(evidence.feasible), steps = feasible + total(evidence.infeasible);
+  const Index executed = total(evidence.executed);
+  if (steps < std::max<Index>(min_rows, 1) || executed == 0) return std::nullopt;
+  // The partition's executions by (outcome, observed end symbols on its changed factors), those
+  // that started in the conjunction and all of them.
+  using End = std::pair<std::size_t, std::vector<int>>;
+  std::map<End, double> here, everywhere;
+  double mine = 0, all = 0;
+  for (std::size_t j = 0; j < evidence.moves.size(); ++j) {
+    const auto changed = factors.cover(effects[j].mask);
+    for (const auto& mv : evidence.moves[j]) {
+      const auto& end = (*evidence.states)[mv.end];
+      std::vector<int> add(changed.size());
+      for (std::size_t k = 0; k < changed.size(); ++k) {
+        const int seen = end[static_cast<std::size_t>(changed[k])];
+        add[k] = seen >= 0 ? seen : add_lists[j][k];
+      }
+      const auto n = static_cast<double>(mv.count);
+      all += n;
+      if (matches(mv.start)) here[{j, add}] += n, mine += n;
+      everywhere[{j, std::move(add)}] += n;
     }
-  return counts;
+  }
+  ObservedOutcomes out;
+  out.success = static_cast<double>(feasible) / static_cast<double>(steps) * mine / static_cast<double>(executed);
+  // One pseudo-execution spread as the partition's own ends everywhere (a Dirichlet prior): a few
+  // executions that all went one way (a lever that toggled three times of three) make no certainty.
+  constexpr double prior = 1;
+  for (const auto& [key, n] : everywhere) {
+    const auto it = here.find(key);
+    const double count = (it == here.end() ? 0.0 : it->second) + prior * n / all;
+    out.ends.push_back({key.first, key.second, count / (mine + prior)});
+  }
+  return out;
 }
 
 // The actions of one partition (ids unset; the model numbers them in canonical order).
 // `add_lists[j]`: the symbols outcome j asserts (add_effect_symbols). `context`: the partition's
-// positive start states (full dimension). `outcome_starts[j]`: start states of outcome j's rows
-// (GroundingConfig::condition_outcomes; empty = partition-wide outcome probabilities).
+// positive start states (full dimension). `evidence`: the data as the model observes them
+// (observation.hpp), used when GroundingConfig::evidence_rows > 0: a conjunction the data observed
+// takes its probabilities and outcomes from them, and every conjunction the partition's own
+// executions started in is an action too; elsewhere the classifier's score and the partition-wide
+// outcome frequencies hold.
 template <typename Classifier, typename Density>
 std::vector<GroundedAction> ground_partition(const Partition& partition, int partition_position,
                                              const Precondition<Classifier>& precondition,
@@ -102,13 +157,17 @@ std::vector<GroundedAction> ground_partition(const Partition& partition, int par
                                              const std::vector<std::vector<int>>& add_lists, const FactorSet& factors,
                                              const Vocabulary<Density>& vocabulary, const Points& context,
                                              const GroundingConfig& config, SearchStats* stats = nullptr,
-                                             const std::vector<Points>& outcome_starts = {}) {
+                                             const PartitionEvidence* evidence = nullptr) {
   if (effects.size() != partition.outcomes.size() || add_lists.size() != effects.size())
     fail("ground_partition: option {} partition {}: {} outcomes, {} effects, {} add lists", partition.option,
          partition.index, partition.outcomes.size(), effects.size(), add_lists.size());
   if (!(config.low_threshold >= 0 && config.low_threshold < config.high_threshold && config.high_threshold <= 1))
     fail("GroundingConfig: thresholds must satisfy 0 <= low ({}) < high ({}) <= 1", config.low_threshold,
          config.high_threshold);
+  const bool observed = evidence && config.evidence_rows > 0;
+  if (observed && evidence->moves.size() != effects.size())
+    fail("ground_partition: option {} partition {}: evidence for {} outcomes, {} effects", partition.option,
+         partition.index, evidence->moves.size(), effects.size());
   std::vector<Conjunction> accepted;
   std::vector<int> pre_factors;
   if (precondition.is_always()) {
@@ -117,46 +176,55 @@ std::vector<GroundedAction> ground_partition(const Partition& partition, int par
     pre_factors = factors.touching(precondition.mask());
     auto scorer = [&](const Points& X) { return precondition.probabilities(X); };
     accepted = find_conjunctions(scorer, pre_factors, factors, vocabulary, context, config.low_threshold, config, stats);
-  }
-  const bool conditioned = !outcome_starts.empty() && effects.size() > 1;
-  if (!outcome_starts.empty() && outcome_starts.size() != effects.size())
-    fail("ground_partition: option {} partition {}: start states for {} outcomes, {} effects", partition.option,
-         partition.index, outcome_starts.size(), effects.size());
-  std::vector<std::vector<std::vector<char>>> holds(conditioned ? vocabulary.size() : 0);
-  std::vector<GroundedAction> out;
-  for (auto& c : accepted) {
-    // The outcome mix where this precondition holds; the partition's own when no row lies there
-    // (a conjunction that generalises beyond the data).
-    std::vector<double> mix(effects.size());
-    for (std::size_t j = 0; j < effects.size(); ++j) mix[j] = effects[j].probability;
-    if (conditioned && !c.symbols.empty()) {
-      const auto counts = covered_rows(c.symbols, vocabulary, outcome_starts, holds);
-      Index covered = 0;
-      for (Index n : counts) covered += n;
-      if (covered > 0)
-        for (std::size_t j = 0; j < effects.size(); ++j) mix[j] = static_cast<double>(counts[j]) / static_cast<double>(covered);
+    if (observed) {
+      // The conjunctions the partition's executions started in, on the precondition's factors (a
+      // NaN score: the classifier did not accept them, only the data can).
+      for (const auto& moves : evidence->moves)
+        for (const auto& mv : moves) {
+          const auto& s = (*evidence->states)[mv.start];
+          std::vector<int> c;
+          for (int f : pre_factors) c.push_back(s[static_cast<std::size_t>(f)]);
+          if (std::find(c.begin(), c.end(), -1) != c.end()) continue;
+          if (std::none_of(accepted.begin(), accepted.end(), [&](const Conjunction& a) { return a.symbols == c; }))
+            accepted.push_back(Conjunction{std::move(c), std::numeric_limits<double>::quiet_NaN()});
+        }
     }
+  }
+  std::vector<GroundedAction> out;
+  for (const auto& c : accepted) {
+    const auto data = observed ? observed_outcomes(*evidence, pre_factors, c.symbols, factors, effects, add_lists,
+                                                   config.evidence_rows)
+                               : std::nullopt;
+    const double score = data ? data->success : c.score;
+    if (!(score > config.low_threshold)) continue;  // hardly ever works there (NaN: never seen enough)
     GroundedAction a;
     a.option = partition.option;
     a.partition = partition_position;
     a.partition_in_option = partition.index;
     a.precondition = c.symbols;
-    a.score = c.score;
-    double remaining = 1;
-    if (c.score < config.high_threshold) {
-      remaining = c.score;
+    a.score = score;
+    const double remaining = score < config.high_threshold ? score : 1.0;
+    if (score < config.high_threshold) {
       GroundedOutcome fail_outcome;
-      fail_outcome.probability = 1 - c.score;
+      fail_outcome.probability = 1 - score;
       a.outcomes.push_back(std::move(fail_outcome));
     }
-    for (std::size_t j = 0; j < effects.size(); ++j) {
-      if (!(mix[j] > 0)) continue;  // never happened where this precondition holds
+    auto add_outcome = [&](std::size_t j, std::span<const int> add, double share) {
       GroundedOutcome o;
       o.outcome = static_cast<int>(j);
-      o.probability = mix[j] * remaining;
+      o.probability = share * remaining;
       o.reward = effects[j].reward;
-      outcome_literals(factors, vocabulary, effects[j], add_lists[j], pre_factors, c.symbols, o);
-      a.outcomes.push_back(std::move(o));
+      outcome_literals(factors, vocabulary, effects[j], add, pre_factors, c.symbols, o);
+      // Outcomes of the same literals (two outcomes observed to end alike) are one.
+      auto same = std::find_if(a.outcomes.begin(), a.outcomes.end(),
+                               [&](const GroundedOutcome& x) { return !x.failure() && x.add == o.add && x.del == o.del; });
+      if (same != a.outcomes.end()) same->probability += o.probability;
+      else a.outcomes.push_back(std::move(o));
+    };
+    if (data) {
+      for (const auto& e : data->ends) add_outcome(e.outcome, e.add, e.share);
+    } else {
+      for (std::size_t j = 0; j < effects.size(); ++j) add_outcome(j, add_lists[j], effects[j].probability);
     }
     out.push_back(std::move(a));
   }

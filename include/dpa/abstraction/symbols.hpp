@@ -21,28 +21,28 @@
 
 namespace dpa::abstraction {
 
+// How a candidate symbol is recognised as one already in the vocabulary.
+enum class SymbolIdentity {
+  // The reference's test with per-dimension mean vectors (§13.7): means within mean_gap and sample
+  // ranges meeting in every variable; the symbol added first stands for both.
+  mean_and_range,
+  // Each holds on at least `coverage` of the other's samples; the one fitted from more rows stands
+  // for both. Scale-free, and symmetric: near-copies of one place merge, two places side by side do
+  // not. The reference's mean gap (0.1) is several cells of the Treasure Game and its bandwidths pin
+  // at the grid's 0.001, so a narrow first symbol swallowed every later candidate whose range it met
+  // and no symbol held where the candidate reached beyond it: on a domain-3 model, a third of the
+  // next cycle's start states had no symbol on some factor, and no action could start there.
+  mutual_coverage,
+};
+
 struct SymbolConfig {
   // Samples drawn once per symbol from its own fixed-seed stream; they serve de-duplication,
   // grounding and goal search, so that no comparison or score depends on call order.
   Index samples = 100;
-  // Two symbols on one factor are the same if their sample mean vectors are within this distance
-  // (Euclidean) and their sample ranges meet in every variable.
-  double mean_gap = 0.1;
-  bool range_test = true;
-  // When > 0, a candidate that passes the tests above is the existing symbol only if that symbol
-  // also holds in at least this fraction of the candidate's samples (0 = off, the reference's
-  // test): a candidate inside an existing symbol still joins it, one reaching beyond it does not.
-  // The mean gap is more than a cell of the Treasure Game, so the reference's test lets a narrow
-  // symbol swallow a wider candidate whose range it meets, and the wider one's extra mass is lost:
-  // in a domain-5 run
-  // (seed 6406219611078284949, cycle 7) go_right stops at x = 0.62-0.63 on three floors and at 0.645,
-  // on the gold, on the fourth; the one outcome's symbol (all four) was taken for an existing symbol
-  // at 0.621 (sd 0.0025), so no symbol held where the gold is and the task plan gambled on picking it
-  // up from elsewhere. On that cycle's data (21,787 transitions) 0.9 gives 64 symbols and 13,923
-  // actions instead of 39 and 3,296, and a symbol at x = 0.616-0.647; testing both ways round (the
-  // existing symbol within the candidate too) gave 89 and 24,579, splitting near-copies fitted with
-  // different bandwidths. Off by default: the committed grids were measured without it.
-  double min_coverage = 0;
+  SymbolIdentity identity = SymbolIdentity::mean_and_range;
+  double mean_gap = 0.1;  // mean_and_range: Euclidean distance of the sample means
+  bool range_test = true;  // mean_and_range: the sample ranges must meet in every variable
+  double coverage = 0.5;  // mutual_coverage: the share of each other's samples each must hold on
 };
 
 template <typename Density>
@@ -75,6 +75,13 @@ public:
   const State& lower() const { return lo_; }  // per-variable sample range
   const State& upper() const { return hi_; }
   bool is_start() const { return start_; }
+  // How many rows of data its density was fitted from (SymbolIdentity::mutual_coverage keeps the
+  // better supported of two equal symbols).
+  Index support() const { return support_; }
+  Symbol& with_support(Index n) {
+    support_ = n;
+    return *this;
+  }
   double log_density_floor() const { return floor_; }
 
   // log p(state restricted to the factor).
@@ -104,14 +111,15 @@ public:
     return out;
   }
 
-  // The comparison of §13.7 (same factor, close mean vectors, overlapping ranges).
+  // Whether `other` is this symbol (same factor, then SymbolConfig::identity).
   bool same_as(const Symbol& other, const SymbolConfig& config) const {
     if (factor_ != other.factor_ || variables_ != other.variables_) return false;
+    if (config.identity == SymbolIdentity::mutual_coverage)
+      return coverage_of(other.samples_) >= config.coverage && other.coverage_of(samples_) >= config.coverage;
     if ((mean_ - other.mean_).norm() > config.mean_gap) return false;
     if (config.range_test)
       for (Index v = 0; v < lo_.size(); ++v)
         if (lo_(v) > other.hi_(v) || other.lo_(v) > hi_(v)) return false;
-    if (config.min_coverage > 0) return coverage_of(other.samples_) >= config.min_coverage;
     return true;
   }
   // The fraction of `points` (factor variables x points) in which the symbol holds.
@@ -133,10 +141,12 @@ private:
   State mean_, lo_, hi_;
   double floor_ = -std::numeric_limits<double>::infinity();
   bool start_ = false;
+  Index support_ = 0;
 };
 
 // The symbols in id order. Adding returns the id of the first existing symbol the candidate equals
-// (the candidate is dropped), else appends it. Candidates must be added in canonical order.
+// (under mutual_coverage the candidate's density replaces that symbol's when it was fitted from more
+// rows; the id stays), else appends it. Candidates must be added in canonical order.
 template <typename Density>
   requires DensityEstimator<Density>
 class Vocabulary {
@@ -144,8 +154,12 @@ public:
   int add(Symbol<Density> candidate, const SymbolConfig& config, bool start = false) {
     for (auto& s : symbols_)
       if (s.same_as(candidate, config)) {
-        s.start_ = s.start_ || start;
-        return s.id_;
+        const int id = s.id_;
+        const bool was_start = s.start_ || start;
+        if (config.identity == SymbolIdentity::mutual_coverage && candidate.support_ > s.support_) s = std::move(candidate);
+        s.id_ = id;
+        s.start_ = was_start;
+        return id;
       }
     candidate.id_ = static_cast<int>(symbols_.size());
     candidate.start_ = start;
@@ -195,7 +209,8 @@ std::vector<int> add_start_symbols(Vocabulary<Density>& vocabulary, const Factor
   for (std::size_t f = 0; f < factors.size(); ++f) {
     const auto keep = positions_in(factors[f], all, "add_start_symbols");
     Rng stream = streams.next();
-    ids.push_back(vocabulary.add(Symbol<Density>(static_cast<int>(f), factors[f], full.marginal(keep), stream, config.samples),
+    ids.push_back(vocabulary.add(Symbol<Density>(static_cast<int>(f), factors[f], full.marginal(keep), stream, config.samples)
+                                     .with_support(initial_states.cols()),
                                  config, true));
   }
   return ids;
@@ -213,10 +228,13 @@ std::vector<int> add_effect_symbols(Vocabulary<Density>& vocabulary, const Facto
     const Mask& vars = factors[static_cast<std::size_t>(f)];
     Rng stream = streams.next();
     if (fs.size() == 1) {
-      ids.push_back(vocabulary.add(Symbol<Density>(f, vars, effect.density, stream, config.samples), config));
+      ids.push_back(vocabulary.add(Symbol<Density>(f, vars, effect.density, stream, config.samples).with_support(effect.rows),
+                                   config));
     } else {
       const auto keep = positions_in(vars, effect.mask, "add_effect_symbols");
-      ids.push_back(vocabulary.add(Symbol<Density>(f, vars, effect.density.marginal(keep), stream, config.samples), config));
+      ids.push_back(
+          vocabulary.add(Symbol<Density>(f, vars, effect.density.marginal(keep), stream, config.samples).with_support(effect.rows),
+                         config));
     }
   }
   return ids;
