@@ -86,9 +86,12 @@ struct ObservedOutcomes {
     double share;           // of this partition's executions there
   };
   std::vector<End> ends;
+  // The option never ran there: `success` is the share of steps it could start in, the outcomes
+  // are the partition's own (and its classifier's score bounds the success).
+  bool unknown_outcomes = false;
 };
 
-// Nullopt when fewer than `min_rows` recorded steps or no execution of the option matched.
+// Nullopt when fewer than `min_rows` recorded steps matched.
 // `pre_factors`: the conjunction's factors, one symbol each in `symbols`. An end factor observed
 // without a symbol keeps the outcome's own add symbol.
 template <typename Density>
@@ -108,8 +111,15 @@ std::optional<ObservedOutcomes> observed_outcomes(const PartitionEvidence& evide
     return n;
   };
   const Index feasible = total(evidence.feasible), steps = feasible + total(evidence.infeasible);
+  if (steps < std::max<Index>(min_rows, 1)) return std::nullopt;
+  ObservedOutcomes out;
+  const double can_start = static_cast<double>(feasible) / static_cast<double>(steps);
   const Index executed = total(evidence.executed);
-  if (steps < std::max<Index>(min_rows, 1) || executed == 0) return std::nullopt;
+  if (executed == 0) {  // it could start there but never ran: no outcome to go by
+    out.success = can_start;
+    out.unknown_outcomes = true;
+    return out;
+  }
   // The partition's executions by (outcome, observed end symbols on its changed factors), those
   // that started in the conjunction and all of them.
   using End = std::pair<std::size_t, std::vector<int>>;
@@ -130,8 +140,7 @@ std::optional<ObservedOutcomes> observed_outcomes(const PartitionEvidence& evide
       everywhere[{j, std::move(add)}] += n;
     }
   }
-  ObservedOutcomes out;
-  out.success = static_cast<double>(feasible) / static_cast<double>(steps) * mine / static_cast<double>(executed);
+  out.success = can_start * mine / static_cast<double>(executed);
   // One pseudo-execution spread as the partition's own ends everywhere (a Dirichlet prior): a few
   // executions that all went one way (a lever that toggled three times of three) make no certainty.
   constexpr double prior = 1;
@@ -195,7 +204,9 @@ std::vector<GroundedAction> ground_partition(const Partition& partition, int par
     const auto data = observed ? observed_outcomes(*evidence, pre_factors, c.symbols, factors, effects, add_lists,
                                                    config.evidence_rows)
                                : std::nullopt;
-    const double score = data ? data->success : c.score;
+    const double score = !data ? c.score
+                         : data->unknown_outcomes ? std::min(data->success, std::isnan(c.score) ? 0.0 : c.score)
+                                                  : data->success;
     if (!(score > config.low_threshold)) continue;  // hardly ever works there (NaN: never seen enough)
     GroundedAction a;
     a.option = partition.option;
@@ -221,7 +232,7 @@ std::vector<GroundedAction> ground_partition(const Partition& partition, int par
       if (same != a.outcomes.end()) same->probability += o.probability;
       else a.outcomes.push_back(std::move(o));
     };
-    if (data) {
+    if (data && !data->unknown_outcomes) {
       for (const auto& e : data->ends) add_outcome(e.outcome, e.add, e.share);
     } else {
       for (std::size_t j = 0; j < effects.size(); ++j) add_outcome(j, add_lists[j], effects[j].probability);
