@@ -4,7 +4,7 @@
 //   abstract transitions.csv initiation.csv --out DIR [--seed N] [--threads N]
 //            [--option-names a,b,...] [--domain-name NAME] [--svg DIR] [--svg-vars i,j]
 //            [--reference-rules] [--[no-]resolve-conflicts] [--[no-]require-support] [--joint-support]
-//            [--split-gap G] [--[no-]mutual-symbols] [--[no-]observed-grounding] [--previous T.csv I.csv [--reuse-settings G]]
+//            [--holdout-episodes N] [--split-gap G] [--[no-]mutual-symbols] [--[no-]observed-grounding] [--previous T.csv I.csv [--reuse-settings G]]
 // The model rules are treasure_game's (model_rules.hpp), so that a run's saved data rebuilds the
 // run's model; --reference-rules gives the reference pipeline's. --previous builds first on an
 // earlier, shorter recording of the same data (what the loop had a cycle before) and then reuses its
@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
@@ -25,6 +26,7 @@
 
 #include <dpa/abstraction/abstraction.hpp>
 #include <dpa/abstraction/describe.hpp>
+#include <dpa/agent/fidelity.hpp>
 #include <dpa/core/csv.hpp>
 #include <dpa/ppddl/writer.hpp>
 
@@ -86,6 +88,45 @@ void write_svgs(const Model& m, const dpa::TransitionData& td, const std::filesy
   write_file(dir / "symbols.svg", sheet + "</svg>\n");
 }
 
+// The rows of the given episodes (transitions) and of the steps they recorded (initiation), in order.
+// Initiation rows come in runs of one state per recorded step, one run per transition row (how the
+// published collection and dpa's record them); any other layout cannot be split and is refused.
+struct EpisodeSplit {
+  dpa::csv::Dataset kept, held_out;
+  std::size_t kept_episodes = 0, held_out_episodes = 0;
+};
+
+EpisodeSplit split_last_episodes(const dpa::csv::Dataset& d, int held_out) {
+  const auto& t = d.transitions;
+  const auto& in = d.initiation;
+  std::vector<std::int64_t> order;  // episodes by first row
+  for (dpa::Index r = 0; r < t.size(); ++r)
+    if (order.empty() || std::find(order.begin(), order.end(), t.episode(r)) == order.end()) order.push_back(t.episode(r));
+  if (held_out < 1 || static_cast<std::size_t>(held_out) >= order.size())
+    throw dpa::Error(fmt::format("abstract: --holdout-episodes {} must leave at least one of the {} episodes to learn from",
+                                 held_out, order.size()));
+  const std::vector<std::int64_t> out(order.end() - held_out, order.end());
+  std::vector<dpa::Index> run_start;  // first initiation row of each step
+  for (dpa::Index r = 0; r < in.size(); ++r)
+    if (run_start.empty() || in.state(r) != in.state(run_start.back())) run_start.push_back(r);
+  if (static_cast<dpa::Index>(run_start.size()) != t.size())
+    throw dpa::Error(fmt::format("abstract: --holdout-episodes: the initiation rows form {} runs of one state, the "
+                                 "transitions {} rows; they cannot be split by episode",
+                                 run_start.size(), t.size()));
+  EpisodeSplit s{{dpa::TransitionData(t.state_dim(), t.mask_tolerance()), dpa::InitiationData(in.state_dim())},
+                 {dpa::TransitionData(t.state_dim(), t.mask_tolerance()), dpa::InitiationData(in.state_dim())},
+                 order.size() - out.size(), out.size()};
+  for (dpa::Index r = 0; r < t.size(); ++r) {
+    auto& part = std::find(out.begin(), out.end(), t.episode(r)) != out.end() ? s.held_out : s.kept;
+    part.transitions.append(t.option(r), t.state(r), t.next_state(r), t.reward(r), t.episode(r), t.done(r), t.goal(r),
+                            t.next_options(r));
+    const dpa::Index end = static_cast<std::size_t>(r + 1) < run_start.size() ? run_start[static_cast<std::size_t>(r + 1)] : in.size();
+    for (dpa::Index k = run_start[static_cast<std::size_t>(r)]; k < end; ++k)
+      part.initiation.append(in.state(k), in.option(k), in.feasible(k));
+  }
+  return s;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -96,6 +137,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> option_names;
   std::vector<int> svg_vars{0, 1};
   std::vector<std::string> previous;
+  int holdout = 0;
   dpa_examples::ModelRules rules;
   app.add_option("transitions", transitions_path, "transitions CSV")->required()->check(CLI::ExistingFile);
   app.add_option("initiation", initiation_path, "initiation CSV")->required()->check(CLI::ExistingFile);
@@ -109,6 +151,9 @@ int main(int argc, char** argv) {
   dpa_examples::RuleOptions rule_options(app, rules);
   app.add_option("--previous", previous, "transitions and initiation CSV of an earlier prefix of the same data")
       ->expected(2)->check(CLI::ExistingFile);
+  app.add_option("--holdout-episodes", holdout,
+                 "learn from all but the last N episodes and score the model on those (model fidelity on unseen data)")
+      ->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
   rule_options.resolve();
   if (!previous.empty() && !(rules.reuse_settings > 0)) {
@@ -121,6 +166,14 @@ int main(int argc, char** argv) {
     auto data = dpa::csv::read_dataset(transitions_path, initiation_path);
     fmt::print("read {} transitions, {} initiation rows, {} episodes in {:.2f} s\n", data.transitions.size(),
                data.initiation.size(), data.transitions.initial_states().cols(), total.seconds());
+    std::optional<dpa::csv::Dataset> held_out;
+    if (holdout > 0) {
+      auto split = split_last_episodes(data, holdout);
+      fmt::print("learning from the first {} episodes ({} transitions), holding out the last {} ({} transitions)\n",
+                 split.kept_episodes, split.kept.transitions.size(), split.held_out_episodes, split.held_out.transitions.size());
+      data = std::move(split.kept);
+      held_out = std::move(split.held_out);
+    }
     dpa::AbstractionConfig config;
     config.threads = threads;
     config.domain_name = domain_name;
@@ -178,6 +231,16 @@ int main(int argc, char** argv) {
     for (int p : r.partitions_without_actions)
       fmt::print("warning: no action for option {} partition {}\n", model.partitions()[static_cast<std::size_t>(p)].option,
                  model.partitions()[static_cast<std::size_t>(p)].index);
+    if (held_out) {
+      dpa::OptionId options = 0;
+      for (auto o : data.initiation.option_ids()) options = std::max<dpa::OptionId>(options, o + 1);
+      const auto f = dpa::agent::score_model(model, held_out->initiation, held_out->transitions, options);
+      fmt::print("held-out fidelity: preconditions balanced accuracy {:.3f} (recall {:.3f}, specificity {:.3f}) over {} "
+                 "initiation rows; effects top-1 {:.3f}, mean ln p {:.3f}, {} of {} transitions grounded, {} impossible\n",
+                 f.precondition_balanced_accuracy(), f.precondition_recall(), f.precondition_specificity(),
+                 f.initiation_rows, f.effect_top1_accuracy(), f.effect_mean_log_probability(), f.transitions_grounded,
+                 f.transitions, f.impossible);
+    }
     fmt::print("summary: {} partitions, {} factors, {} symbols, {} actions, goal {}; build {:.2f} s, total {:.2f} s\n",
                model.partitions().size(), model.factors().size(), model.symbol_count(), model.actions().size(),
                model.goal_symbols() ? "found" : "none", r.seconds.total, total.seconds());
