@@ -139,3 +139,80 @@ TEST_CASE("observation: a partition's counts by observed symbolic state", "[abst
   for (dpa::Index r : c.id.rows_of(0)) feasible_rows += c.id.feasible(r);
   CHECK(feasible == feasible_rows);
 }
+
+namespace {
+
+// Two floors (y = 0 and 1) of two cells (x = 0.1 and 0.5): "left" runs from x = 0.5 on floor 0 only
+// (a wall on floor 1), "right" from x = 0.1 on both, "climb" swaps the floor anywhere. A precondition
+// classifier that reads only x (and knows nothing) cannot say where left works; the data can.
+struct XOnly {
+  dpa::Index dim = 0;
+  void fit(const dpa::Points& X, const dpa::Labels&, dpa::Rng&) { dim = X.rows(); }
+  double probability(const State&) const { return 0.5; }
+  Eigen::VectorXd probabilities(const dpa::Points& X) const { return Eigen::VectorXd::Constant(X.cols(), 0.5); }
+  std::vector<int> features() const { return {0}; }
+};
+using XOnlyAbstraction = dpa::AbstractionType<XOnly, dpa::learn::GaussianKde, dpa::learn::Dbscan>;
+
+void two_floors(dpa::TransitionData& td, dpa::InitiationData& id, int episodes, int steps, std::uint64_t seed) {
+  dpa::Rng rng(seed);
+  td = dpa::TransitionData(2);
+  id = dpa::InitiationData(2);
+  for (int e = 0; e < episodes; ++e) {
+    double x = 0.1, y = 0;
+    td.begin_episode(e, State{{x, y}});
+    for (int t = 0; t < steps; ++t) {
+      const bool can[3] = {x == 0.5 && y == 0, x == 0.1, true};
+      std::vector<int> ok;
+      for (int o = 0; o < 3; ++o) {
+        id.append(State{{x, y}}, o, can[o]);
+        if (can[o]) ok.push_back(o);
+      }
+      const int o = ok[dpa::uniform_index(rng, ok.size())];
+      const State s{{x, y}};
+      if (o == 0) x = 0.1;
+      if (o == 1) x = 0.5;
+      if (o == 2) y = 1 - y;
+      td.append(o, s, State{{x, y}}, -1, e);
+    }
+  }
+}
+
+}  // namespace
+
+TEST_CASE("observation: a conjunction that works only sometimes is split on the factor that says when", "[abstraction][observation]") {
+  dpa::TransitionData td;
+  dpa::InitiationData id;
+  two_floors(td, id, 40, 20, 3);
+  dpa::AbstractionConfig config;
+  config.option_names = {"left", "right", "climb"};
+  config.grounding.evidence_rows = 2;
+  dpa::Rng rng(1);
+  const auto m = XOnlyAbstraction(config).build(id, td, rng);
+  REQUIRE(m.factors().size() == 2);
+  const int x_left = symbol_at(m, 0, 0.5), y_ground = symbol_at(m, 1, 0.0);
+  REQUIRE(x_left >= 0);
+  REQUIRE(y_ground >= 0);
+  // The classifier reads x alone, so "left at x = 0.5" held on both floors; the data split it on the
+  // floor: on the ground floor left always works, on the upper floor never (no action).
+  std::vector<const dpa::abstraction::GroundedAction*> left;
+  for (const auto& a : m.actions())
+    if (m.option_name(a.option) == "left") left.push_back(&a);
+  REQUIRE(left.size() == 1);
+  CHECK(left[0]->precondition == std::vector<int>{x_left, y_ground});
+  CHECK(left[0]->score == Approx(1.0));
+  REQUIRE(left[0]->outcomes.size() == 1);
+  CHECK_FALSE(left[0]->outcomes[0].failure());
+  // Without the data, the classifier's half-certain action holds on both floors.
+  config.grounding.evidence_rows = 0;
+  dpa::Rng again(1);
+  const auto coarse = XOnlyAbstraction(config).build(id, td, again);
+  int coarse_left = 0;
+  for (const auto& a : coarse.actions())
+    if (coarse.option_name(a.option) == "left") {
+      ++coarse_left;
+      CHECK(a.precondition.size() == 1);
+      CHECK(a.outcomes[0].failure());
+    }
+  CHECK(coarse_left >= 1);
+}

@@ -91,6 +91,63 @@ struct ObservedOutcomes {
   bool unknown_outcomes = false;
 };
 
+namespace detail {
+
+// Whether observed symbolic state `state` has symbols[k] on factors[k] for every k.
+inline bool observed_in(const PartitionEvidence& e, int state, std::span<const int> factors, std::span<const int> symbols) {
+  const auto& s = (*e.states)[state];
+  for (std::size_t k = 0; k < factors.size(); ++k)
+    if (s[static_cast<std::size_t>(factors[k])] != symbols[k]) return false;
+  return true;
+}
+
+// The factor (outside `factors`) whose observed symbol best explains where a conjunction of the
+// partition works and where not: its steps grouped by that symbol, the success share of each group,
+// and the weighted Bernoulli variance sum_g n_g p_g (1 - p_g) against the conjunction's own n p (1 - p).
+// Returns the factor and its groups (symbol, steps) when the split removes at least half the variance
+// and leaves two or more groups of at least `min_rows` steps; nullopt otherwise.
+inline std::optional<std::pair<int, std::vector<int>>> explaining_factor(const PartitionEvidence& e, std::size_t factor_count,
+                                                                          std::span<const int> factors,
+                                                                          std::span<const int> symbols, Index min_rows) {
+  struct Group {
+    double feasible = 0, steps = 0, executed = 0, mine = 0;
+    double success() const { return executed > 0 ? feasible / steps * mine / executed : 0.0; }
+  };
+  auto variance = [](double n, double p) { return n * p * (1 - p); };
+  std::optional<std::pair<int, std::vector<int>>> best;
+  double best_variance = 0;
+  for (std::size_t g = 0; g < factor_count; ++g) {
+    if (std::find(factors.begin(), factors.end(), static_cast<int>(g)) != factors.end()) continue;
+    std::map<int, Group> groups;
+    auto add = [&](const std::vector<StateCount>& counts, double Group::*field) {
+      for (const auto& sc : counts)
+        if (observed_in(e, sc.state, factors, symbols))
+          groups[(*e.states)[sc.state][g]].*field += static_cast<double>(sc.count);
+    };
+    add(e.feasible, &Group::feasible);
+    add(e.infeasible, &Group::steps);
+    add(e.executed, &Group::executed);
+    for (const auto& moves : e.moves)
+      for (const auto& mv : moves)
+        if (observed_in(e, mv.start, factors, symbols)) groups[(*e.states)[mv.start][g]].mine += static_cast<double>(mv.count);
+    Group total;
+    double split = 0;
+    std::vector<int> kept;
+    for (auto& [symbol, grp] : groups) {
+      grp.steps += grp.feasible;
+      total.feasible += grp.feasible, total.steps += grp.steps, total.executed += grp.executed, total.mine += grp.mine;
+      split += variance(grp.steps, grp.success());
+      if (symbol >= 0 && grp.steps >= static_cast<double>(min_rows)) kept.push_back(symbol);
+    }
+    if (kept.size() < 2) continue;
+    const double before = variance(total.steps, total.success());
+    if (split <= before / 2 && (!best || split < best_variance)) best = {{static_cast<int>(g), kept}}, best_variance = split;
+  }
+  return best;
+}
+
+}  // namespace detail
+
 // Nullopt when fewer than `min_rows` recorded steps matched.
 // `pre_factors`: the conjunction's factors, one symbol each in `symbols`. An end factor observed
 // without a symbol keeps the outcome's own add symbol.
@@ -99,12 +156,7 @@ std::optional<ObservedOutcomes> observed_outcomes(const PartitionEvidence& evide
                                                   std::span<const int> symbols, const FactorSet& factors,
                                                   const std::vector<Effect<Density>>& effects,
                                                   const std::vector<std::vector<int>>& add_lists, Index min_rows) {
-  auto matches = [&](int state) {
-    const auto& s = (*evidence.states)[state];
-    for (std::size_t k = 0; k < pre_factors.size(); ++k)
-      if (s[static_cast<std::size_t>(pre_factors[k])] != symbols[k]) return false;
-    return true;
-  };
+  auto matches = [&](int state) { return detail::observed_in(evidence, state, pre_factors, symbols); };
   auto total = [&](const std::vector<StateCount>& counts) {
     Index n = 0;
     for (const auto& sc : counts) n += matches(sc.state) ? sc.count : 0;
@@ -199,15 +251,41 @@ std::vector<GroundedAction> ground_partition(const Partition& partition, int par
         }
     }
   }
+  // Conjunctions to ground, in order; one the data saw work only sometimes is split on the factor
+  // that explains when (detail::explaining_factor) and grounded as its parts instead: a symbol of
+  // that factor the data saw with it by its own counts, the others by the conjunction's.
+  struct Candidate {
+    std::vector<int> factors, symbols;  // factors ascending, one symbol each
+    double score;                       // the classifier's (NaN: it did not accept the conjunction)
+    std::optional<ObservedOutcomes> inherited{};  // what the data said of the conjunction it refines
+  };
+  std::vector<Candidate> work;
+  for (auto& c : accepted) work.push_back({pre_factors, std::move(c.symbols), c.score});
   std::vector<GroundedAction> out;
-  for (const auto& c : accepted) {
-    const auto data = observed ? observed_outcomes(*evidence, pre_factors, c.symbols, factors, effects, add_lists,
-                                                   config.evidence_rows)
-                               : std::nullopt;
+  for (std::size_t w = 0; w < work.size(); ++w) {
+    const Candidate c = work[w];
+    auto data = observed ? observed_outcomes(*evidence, c.factors, c.symbols, factors, effects, add_lists,
+                                             config.evidence_rows)
+                         : std::nullopt;
+    if (!data && c.inherited) data = c.inherited;
     const double score = !data ? c.score
                          : data->unknown_outcomes ? std::min(data->success, std::isnan(c.score) ? 0.0 : c.score)
                                                   : data->success;
     if (!(score > config.low_threshold)) continue;  // hardly ever works there (NaN: never seen enough)
+    if (observed && data && !data->unknown_outcomes && !c.inherited && score < config.high_threshold)
+      if (const auto split = detail::explaining_factor(*evidence, factors.size(), c.factors, c.symbols, config.evidence_rows)) {
+        const int g = split->first;
+        const auto at = static_cast<std::size_t>(std::lower_bound(c.factors.begin(), c.factors.end(), g) - c.factors.begin());
+        for (int symbol : vocabulary.on_factor(g)) {
+          Candidate part{c.factors, c.symbols, c.score};
+          part.factors.insert(part.factors.begin() + static_cast<std::ptrdiff_t>(at), g);
+          part.symbols.insert(part.symbols.begin() + static_cast<std::ptrdiff_t>(at), symbol);
+          const bool seen = std::find(split->second.begin(), split->second.end(), symbol) != split->second.end();
+          if (!seen) part.inherited = data;
+          work.push_back(std::move(part));
+        }
+        continue;
+      }
     GroundedAction a;
     a.option = partition.option;
     a.partition = partition_position;
@@ -225,7 +303,7 @@ std::vector<GroundedAction> ground_partition(const Partition& partition, int par
       o.outcome = static_cast<int>(j);
       o.probability = share * remaining;
       o.reward = effects[j].reward;
-      outcome_literals(factors, vocabulary, effects[j], add, pre_factors, c.symbols, o);
+      outcome_literals(factors, vocabulary, effects[j], add, c.factors, c.symbols, o);
       // Outcomes of the same literals (two outcomes observed to end alike) are one.
       auto same = std::find_if(a.outcomes.begin(), a.outcomes.end(),
                                [&](const GroundedOutcome& x) { return !x.failure() && x.add == o.add && x.del == o.del; });
