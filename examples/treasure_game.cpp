@@ -130,7 +130,10 @@ std::string strategy_name(std::string s) {
   if (s == "AB" || s == "ACTION_BABBLING") return "AB";
   if (s == "GB" || s == "GOAL_BABBLING") return "GB";
   if (s == "DB" || s == "DISTANCE_BABBLING" || s == "DISTANCE_GOAL_BABBLING") return "DB";
-  dpa::fail("unknown strategy '{}': expected AB (action babbling), GB (goal babbling) or DB (distance babbling)", s);
+  if (s == "NB" || s == "NOVELTY_BABBLING") return "NB";
+  dpa::fail("unknown strategy '{}': expected AB (action babbling), GB (goal babbling), DB (distance babbling) or NB "
+            "(novelty babbling)",
+            s);
 }
 
 int domain_number(const std::string& text) {
@@ -151,9 +154,13 @@ void with_loop(const std::string& strategy, Game game, const Protocol& p, int st
     dpa::agent::DiscoverPlanActType<Game, TgAbstraction, Planner, dpa::agent::GoalBabbling> loop(
         std::move(game), make_abstraction(p), Planner::most_likely(), dpa::agent::GoalBabbling{}, config);
     body(loop);
-  } else {
+  } else if (strategy == "DB") {
     dpa::agent::DiscoverPlanActType<Game, TgAbstraction, Planner, dpa::agent::DistanceGoalBabbling> loop(
         std::move(game), make_abstraction(p), Planner::most_likely(), dpa::agent::DistanceGoalBabbling({.sigma = p.sigma}), config);
+    body(loop);
+  } else {
+    dpa::agent::DiscoverPlanActType<Game, TgAbstraction, Planner, dpa::agent::NoveltyGoalBabbling> loop(
+        std::move(game), make_abstraction(p), Planner::most_likely(), dpa::agent::NoveltyGoalBabbling{}, config);
     body(loop);
   }
 }
@@ -465,6 +472,9 @@ dpa::agent::Grid make_grid(const ExperimentArgs& a) {
   g.columns = metric_columns();
   g.settings = a.protocol.describe();
   g.build = build_id;
+  // Novelty babbling takes distance babbling's seeds, so that each of its trials pairs with the DB
+  // trial that starts alike (treasure_game compare --pair DB=NB).
+  if (std::find(g.strategies.begin(), g.strategies.end(), "NB") != g.strategies.end()) g.seed_as.emplace_back("NB", "DB");
   g.validate();
   return g;
 }
@@ -642,10 +652,17 @@ std::string plot(const fs::path& folder) {
 // Two experiments of the same runs (an ablation: other settings or another build), cycle by cycle:
 // the paired cycles, how many succeed in each, which fail in one and succeed in the other, and
 // how many explored alike (the same options, transitions and initiation rows), as a markdown table.
-std::string compare(const fs::path& a_folder, const fs::path& b_folder) {
+std::string compare(const fs::path& a_folder, const fs::path& b_folder, const std::vector<std::string>& pair_args) {
   const auto a = dpa::agent::read_results(a_folder);
   const auto b = dpa::agent::read_results(b_folder);
-  const auto cells = dpa::agent::compare_paired(a, b, "success", {"options", "transitions", "initiation"});
+  std::vector<std::pair<std::string, std::string>> pairs;
+  for (const auto& p : pair_args) {
+    const auto eq = p.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == p.size())
+      dpa::fail("--pair '{}': expected A=B, a strategy of the first experiment and one of the second", p);
+    pairs.emplace_back(strategy_name(p.substr(0, eq)), strategy_name(p.substr(eq + 1)));
+  }
+  const auto cells = dpa::agent::compare_paired(a, b, "success", {"options", "transitions", "initiation"}, pairs);
   std::string out = fmt::format("A: {} ({})\nB: {} ({})\n\n", a_folder.string(), a.grid().settings, b_folder.string(),
                                 b.grid().settings);
   out +=
@@ -743,7 +760,7 @@ int main(int argc, char** argv) {
   auto* run_cmd = app.add_subcommand("run", "one run: PPDDL, plans and pictures per cycle");
   run_cmd->add_option("--domain", run.domain, "built-in domain 1..5");
   run_cmd->add_option("--map", run.map_file, "a map file instead of a built-in domain");
-  run_cmd->add_option("--strategy", run.strategy, "AB, GB or DB");
+  run_cmd->add_option("--strategy", run.strategy, "AB, GB, DB or NB (novelty babbling)");
   run_cmd->add_option("--cycles", run.cycles, "cycles");
   run_cmd->add_option("--seed", run.seed, "seed (an experiment's results.csv lists each run's)");
   run_cmd->add_option("--out", run.out, "output folder")->required();
@@ -755,7 +772,8 @@ int main(int argc, char** argv) {
   ExperimentArgs exp;
   auto* exp_cmd = app.add_subcommand("experiment", "the grid domains x strategies x trials x cycles");
   exp_cmd->add_option("--domains", exp.domains, "domains")->delimiter(',');
-  exp_cmd->add_option("--strategies", exp.strategies, "strategies")->delimiter(',');
+  exp_cmd->add_option("--strategies", exp.strategies, "strategies: AB, GB, DB (the paper's) and NB (novelty babbling)")
+      ->delimiter(',');
   exp_cmd->add_option("--trials", exp.trials, "trials per domain and strategy");
   exp_cmd->add_option("--cycles", exp.cycles, "cycles per trial");
   exp_cmd->add_option("--seed", exp.seed, "experiment seed (run seeds derive from it)");
@@ -771,9 +789,13 @@ int main(int argc, char** argv) {
   merge_cmd->add_option("inputs", merge_inputs, "shard folders or results CSV files")->required();
 
   fs::path compare_a, compare_b;
+  std::vector<std::string> compare_pairs;
   auto* compare_cmd = app.add_subcommand("compare", "two experiments of the same runs, cycle by cycle (an ablation)");
   compare_cmd->add_option("a", compare_a, "experiment folder A")->required();
   compare_cmd->add_option("b", compare_b, "experiment folder B (the same domains, strategies, trials and seed)")->required();
+  compare_cmd->add_option("--pair", compare_pairs,
+                          "S=T: pair A's strategy S with B's strategy T (e.g. DB=NB: novelty babbling takes distance "
+                          "babbling's seeds)");
 
   fs::path plot_dir;
   auto* plot_cmd = app.add_subcommand("plot", "charts and summary table of an experiment folder");
@@ -796,7 +818,7 @@ int main(int argc, char** argv) {
       return m.incomplete_runs.empty() ? 0 : 2;
     }
     if (*compare_cmd) {
-      fmt::print("{}", compare(compare_a, compare_b));
+      fmt::print("{}", compare(compare_a, compare_b, compare_pairs));
       return 0;
     }
     if (*plot_cmd) {

@@ -124,3 +124,74 @@ TEST_CASE("Distance babbling is reproducible for a seed and rejects bad settings
   CHECK_THROWS_AS(dpa::agent::DistanceGoalBabbling({.sigma = -1}), dpa::Error);
   CHECK_THROWS_WITH(db.select({t, dpa::State::Zero(3)}, a), Catch::Contains("dimension 3"));
 }
+
+namespace {
+
+// A gated corridor seen through a model: state (x, lever), reset at x = 0.9 with the lever down
+// (0.1). Fifty walks ended at the corridor's far end (0.0, 0.1), ten at the lever (0.8, 0.1), and one
+// pull of the lever succeeded once (0.8, 0.6), the state that opens the way on. Symbols: x at 0.9
+// (0, start), 0.0 (1), 0.8 (2); lever down (3, start), up (4).
+struct Gated {
+  dpa::TransitionData t{2};
+  std::vector<std::vector<int>> ends;
+  std::vector<int> start{0, 3};
+  Gated() {
+    t.begin_episode(0, point(0.9, 0.1));
+    auto add = [&](double x, double lever, std::vector<int> symbols, int times) {
+      for (int k = 0; k < times; ++k) {
+        t.append(0, point(0.9, 0.1), point(x, lever), -1.0, 0);
+        ends.push_back(symbols);
+      }
+    };
+    add(0.0, 0.1, {1, 3}, 50);
+    add(0.8, 0.1, {2, 3}, 10);
+    add(0.8, 0.6, {2, 4}, 1);
+  }
+  dpa::agent::Experience experience() const { return {t, std::nullopt, ends, start}; }
+};
+
+}  // namespace
+
+TEST_CASE("Novelty babbling picks the rarest symbol where raw distance picks the corridor's end", "[goal_selector]") {
+  const Gated g;
+  dpa::Rng rng(3);
+  // Distance babbling (without noise, the farthest state): the far end, 0.9 away; the pulled lever is 0.51 away.
+  dpa::agent::DistanceGoalBabbling db({.sigma = 0, .visited = dpa::agent::VisitedStates::start_and_end});
+  const auto far = db.select(g.experience(), rng);
+  REQUIRE(far);
+  CHECK((*far - point(0.0, 0.1)).norm() < 1e-12);
+  // Novelty babbling: the lever up (held in 1 end state of 61) is the rarest non-start symbol.
+  dpa::agent::NoveltyGoalBabbling nb;
+  const auto lever = nb.select(g.experience(), rng);
+  REQUIRE(lever);
+  CHECK((*lever - point(0.8, 0.6)).norm() < 1e-12);
+  // Retries in the same cycle move on: x at 0.8 (11 states), then the far end (50), then nothing but
+  // start symbols is left.
+  const auto next = nb.select(g.experience(), rng);
+  REQUIRE(next);
+  CHECK((*next)(0) == Approx(0.8));
+  const auto third = nb.select(g.experience(), rng);
+  REQUIRE(third);
+  CHECK((*third - point(0.0, 0.1)).norm() < 1e-12);
+  CHECK_FALSE(nb.select(g.experience(), rng).has_value());
+}
+
+TEST_CASE("Novelty babbling: a new cycle starts from the rarest symbol again; a missing view is an error", "[goal_selector]") {
+  Gated g;
+  dpa::Rng rng(3);
+  dpa::agent::NoveltyGoalBabbling nb;
+  CHECK((*nb.select(g.experience(), rng) - point(0.8, 0.6)).norm() < 1e-12);
+  // The next cycle: more data (the lever pulled thirty times more); the symbols tried in the last
+  // cycle count again, and the lever up (31 states) is still rarer than x at 0.8 (41).
+  for (int k = 0; k < 30; ++k) {
+    g.t.append(0, point(0.9, 0.1), point(0.8, 0.6), -1.0, 0);
+    g.ends.push_back({2, 4});
+  }
+  const auto target = nb.select(g.experience(), rng);
+  REQUIRE(target);
+  CHECK((*target)(0) == Approx(0.8));
+  CHECK((*target)(1) == Approx(0.6));
+  // The view must cover every transition.
+  const dpa::agent::Experience partial{g.t, std::nullopt, std::span(g.ends).first(3), g.start};
+  CHECK_THROWS_AS(nb.select(partial, rng), dpa::Error);
+}

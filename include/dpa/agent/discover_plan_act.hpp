@@ -387,7 +387,10 @@ private:
     target_distance_ = std::numeric_limits<double>::quiet_NaN();
     if (config_.target_attempts == 0) return;
     const Points visited = detail::visited_states(transitions_);
-    const Experience experience{transitions_, config_.selector_origin};
+    std::vector<std::vector<int>> observed;  // the model's view of every end state (SymbolicSelector)
+    if constexpr (SymbolicSelector<GoalSelector>)
+      observed = abstraction::observe_states(m.vocabulary(), m.factors().size(), Points(transitions_.next_states()));
+    const Experience experience{transitions_, config_.selector_origin, observed, m.start_symbols()};
     for (int attempt = 0; attempt < config_.target_attempts; ++attempt) {
       auto target = selector_.select(experience, rng);
       ++r.target_attempts;

@@ -1,10 +1,15 @@
 // Goal selectors (intrinsic motivation, discover-plan-act.md §6): each cycle the agent asks one for a
 // low-level target state; a plan to it (ω^EX) pushes the next cycle's exploration towards that state.
-// Action babbling never proposes one; goal babbling picks a visited state; distance babbling the far one.
+// Action babbling never proposes one; goal babbling picks a visited state; distance babbling the far
+// one; novelty babbling one holding the symbol the agent has seen least.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
+#include <span>
+#include <vector>
 
 #include "dpa/core/concepts.hpp"
 #include "dpa/core/dataset.hpp"
@@ -22,7 +27,17 @@ struct Experience {
   // which is the reset state itself when resets are deterministic; the published driver's "first
   // row of the table" is the reset state only by accident of its row order (§6.3).
   std::optional<State> initial_state{};
+  // The current model's view, for selectors that value symbolic situations (SymbolicSelector): per
+  // transition row the symbol observed on each factor of its end state (-1 where none holds), and
+  // the start symbols (one per factor). Empty for the others.
+  std::span<const std::vector<int>> end_symbols{};
+  std::span<const int> start_symbols{};
 };
+
+// A selector that reads Experience::end_symbols declares `static constexpr bool wants_symbols = true`;
+// the loop then observes every end state with the model before asking it.
+template <typename G>
+concept SymbolicSelector = requires { requires G::wants_symbols; };
 
 // Which recorded states count as "visited": the published selectors draw from the start states of
 // the transitions (a state the agent stood in and chose an option from, so it lies inside some
@@ -129,8 +144,66 @@ private:
   DistanceGoalBabblingConfig config_;
 };
 
+// NB: novelty babbling, count-based exploration at the symbolic level (the visit counts of
+// Strehl & Littman's MBIE-EB and Bellemare et al.'s pseudo-counts, over the model's symbols instead
+// of states). Each symbol's count is the number of recorded end states in which the model observes
+// it; the target is an end state holding the least visited symbol that is not a start symbol (ties
+// drawn uniformly). Raw distance says a corridor's far end is worth more than a pulled lever a few
+// cells away; a count says the lever's new position, held in three states of thousands, is the
+// frontier, and once it has been reached often the next rarest thing is. Within one cycle each
+// further call (the loop retries when a target has no plan) moves on to the next rarest symbol.
+// No setting: the argmax of any decreasing bonus of the count (1/sqrt(n), 1/n) is the same.
+class NoveltyGoalBabbling {
+public:
+  static constexpr bool wants_symbols = true;
+
+  std::optional<State> select(const Experience& e, Rng& rng) {
+    const auto& t = e.transitions;
+    if (e.end_symbols.size() != static_cast<std::size_t>(t.size()))
+      fail("NoveltyGoalBabbling: {} observed end states for {} transitions (the loop must pass the model's view)",
+           e.end_symbols.size(), t.size());
+    if (t.size() == 0) return std::nullopt;
+    if (t.size() != data_size_) {  // a new cycle: forget the symbols tried in the last one
+      data_size_ = t.size();
+      tried_.clear();
+    }
+    std::vector<Index> counts;
+    for (const auto& row : e.end_symbols)
+      for (int id : row)
+        if (id >= 0) {
+          if (static_cast<std::size_t>(id) >= counts.size()) counts.resize(static_cast<std::size_t>(id) + 1, 0);
+          ++counts[static_cast<std::size_t>(id)];
+        }
+    auto excluded = [&](int id) {
+      return std::find(e.start_symbols.begin(), e.start_symbols.end(), id) != e.start_symbols.end() ||
+             std::find(tried_.begin(), tried_.end(), id) != tried_.end();
+    };
+    // The rarest symbol not yet tried, then the rows whose end states hold it.
+    int rarest = -1;
+    for (std::size_t id = 0; id < counts.size(); ++id)
+      if (counts[id] > 0 && !excluded(static_cast<int>(id)) &&
+          (rarest < 0 || counts[id] < counts[static_cast<std::size_t>(rarest)]))
+        rarest = static_cast<int>(id);
+    if (rarest < 0) return std::nullopt;
+    tried_.push_back(rarest);
+    std::vector<Index> rows;
+    for (Index r = 0; r < t.size(); ++r) {
+      const auto& row = e.end_symbols[static_cast<std::size_t>(r)];
+      if (std::find(row.begin(), row.end(), rarest) != row.end()) rows.push_back(r);
+    }
+    const Index pick = rows[static_cast<std::size_t>(uniform_below(rng, rows.size()))];
+    return State(t.next_state(pick));
+  }
+
+private:
+  Index data_size_ = -1;
+  std::vector<int> tried_;
+};
+
 static_assert(GoalSelector<ActionBabbling, Experience>);
 static_assert(GoalSelector<GoalBabbling, Experience>);
 static_assert(GoalSelector<DistanceGoalBabbling, Experience>);
+static_assert(GoalSelector<NoveltyGoalBabbling, Experience>);
+static_assert(SymbolicSelector<NoveltyGoalBabbling> && !SymbolicSelector<DistanceGoalBabbling>);
 
 }  // namespace dpa::agent

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -35,8 +36,14 @@ struct Grid {
   // The code that produces the rows (one line, e.g. a commit), so that a folder is not resumed by a
   // program whose model differs; empty = not recorded (grid.txt then has no build line).
   std::string build;
+  // Strategies that take another strategy's run seeds (strategy, the one whose seeds it takes), so
+  // that a new strategy pairs with an old one trial by trial from the same start (compare_paired);
+  // empty for most grids (grid.txt then has no seed_as line).
+  std::vector<std::pair<std::string, std::string>> seed_as;
 
   void validate() const;
+  // The seed of one run (run_seed of the strategy's seed_as name).
+  std::uint64_t seed_of(std::string_view domain, std::string_view strategy, int trial) const;
   // The sidecar text (grid.txt): one `key: value` line per field.
   std::string describe() const;
   long long run_count() const {
@@ -136,7 +143,7 @@ inline std::vector<Run> runs_of(const Grid& grid, Shard shard = {}) {
   for (const auto& d : grid.domains)
     for (const auto& s : grid.strategies)
       for (int t = 0; t < grid.trials; ++t, ++index)
-        if (shard.contains(index)) out.push_back({index, d, s, t, run_seed(grid.seed, d, s, t), grid.cycles, 0});
+        if (shard.contains(index)) out.push_back({index, d, s, t, grid.seed_of(d, s, t), grid.cycles, 0});
   return out;
 }
 
@@ -197,20 +204,35 @@ inline void Grid::validate() const {
       if (c == key) fail("Grid: column '{}' is reserved for the run's key", c);
   }
   if (settings.find_first_of("\n\r") != std::string::npos) fail("Grid: settings must be one line");
+  for (const auto& [strategy, as] : seed_as) {
+    detail::check_name(strategy, "strategy");
+    detail::check_name(as, "strategy");
+    if (strategy.find('=') != std::string::npos || as.find('=') != std::string::npos)
+      fail("Grid: seed_as names '{}' and '{}' must not hold '='", strategy, as);
+  }
   if (build.find_first_of("\n\r") != std::string::npos) fail("Grid: build must be one line");
 }
 
+inline std::uint64_t Grid::seed_of(std::string_view domain, std::string_view strategy, int trial) const {
+  for (const auto& [s, as] : seed_as)
+    if (s == strategy) return run_seed(seed, domain, as, trial);
+  return run_seed(seed, domain, strategy, trial);
+}
+
 inline std::string Grid::describe() const {
+  std::string aliases;
+  for (const auto& [s, as] : seed_as) aliases += fmt::format("{}{}={}", aliases.empty() ? "" : " ", s, as);
   return fmt::format(
-      "# dpa experiment grid: results in this folder belong to this grid only\n"
-      "domains: {}\nstrategies: {}\ntrials: {}\ncycles: {}\nseed: {}\ncolumns: {}\nsettings: {}\n",
-      detail::join_names(domains), detail::join_names(strategies), trials, cycles, seed,
-      detail::join_names(columns), settings) +
+             "# dpa experiment grid: results in this folder belong to this grid only\n"
+             "domains: {}\nstrategies: {}\ntrials: {}\ncycles: {}\nseed: {}\n",
+             detail::join_names(domains), detail::join_names(strategies), trials, cycles, seed) +
+         (aliases.empty() ? std::string() : fmt::format("seed_as: {}\n", aliases)) +
+         fmt::format("columns: {}\nsettings: {}\n", detail::join_names(columns), settings) +
          (build.empty() ? std::string() : fmt::format("build: {}\n", build));
 }
 
 // The fields in which two grids differ, in grid.txt order: "domains", "strategies", "trials",
-// "cycles", "seed", "columns", "settings", "build".
+// "cycles", "seed", "seed_as", "columns", "settings", "build".
 inline std::vector<std::string> differing_fields(const Grid& a, const Grid& b) {
   std::vector<std::string> out;
   if (a.domains != b.domains) out.emplace_back("domains");
@@ -218,6 +240,7 @@ inline std::vector<std::string> differing_fields(const Grid& a, const Grid& b) {
   if (a.trials != b.trials) out.emplace_back("trials");
   if (a.cycles != b.cycles) out.emplace_back("cycles");
   if (a.seed != b.seed) out.emplace_back("seed");
+  if (a.seed_as != b.seed_as) out.emplace_back("seed_as");
   if (a.columns != b.columns) out.emplace_back("columns");
   if (a.settings != b.settings) out.emplace_back("settings");
   if (a.build != b.build) out.emplace_back("build");
@@ -261,6 +284,13 @@ inline Grid parse_grid(std::string_view text, const std::string& source) {
   g.columns = names(get("columns"));
   g.settings = get("settings");
   if (auto it = kv.find("build"); it != kv.end()) g.build = it->second;  // optional: older folders lack it
+  if (auto it = kv.find("seed_as"); it != kv.end())
+    for (const auto& pair : names(it->second)) {
+      const auto eq = pair.find('=');
+      if (eq == std::string::npos || eq == 0 || eq + 1 == pair.size())
+        fail("{}: seed_as entry '{}' is not strategy=strategy", source, pair);
+      g.seed_as.emplace_back(pair.substr(0, eq), pair.substr(eq + 1));
+    }
   try {
     g.validate();
   } catch (const Error& e) {

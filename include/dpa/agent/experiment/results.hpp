@@ -160,8 +160,8 @@ public:
     for (const auto& [k, values] : rows_) {
       std::vector<std::string> f{grid_.domains[static_cast<std::size_t>(k.domain)],
                                  grid_.strategies[static_cast<std::size_t>(k.strategy)], std::to_string(k.trial),
-                                 std::to_string(run_seed(grid_.seed, grid_.domains[static_cast<std::size_t>(k.domain)],
-                                                         grid_.strategies[static_cast<std::size_t>(k.strategy)], k.trial)),
+                                 std::to_string(grid_.seed_of(grid_.domains[static_cast<std::size_t>(k.domain)],
+                                                              grid_.strategies[static_cast<std::size_t>(k.strategy)], k.trial)),
                                  std::to_string(k.cycle)};
       f.insert(f.end(), values.begin(), values.end());
       line(f);
@@ -199,7 +199,7 @@ public:
             integer(fields[2], "trial"), integer(fields[4], "cycle")};
       if (k.trial < 0 || k.trial >= grid_.trials) fail("{}: trial {} is outside 0..{}", where, k.trial, grid_.trials - 1);
       if (k.cycle < 0 || k.cycle >= grid_.cycles) fail("{}: cycle {} is outside 0..{}", where, k.cycle, grid_.cycles - 1);
-      const auto seed = std::to_string(run_seed(grid_.seed, fields[0], fields[1], k.trial));
+      const auto seed = std::to_string(grid_.seed_of(fields[0], fields[1], k.trial));
       if (fields[3] != seed) fail("{}: seed {} is not this grid's seed {} for the run", where, fields[3], seed);
       insert(k, std::vector<std::string>(fields.begin() + 5, fields.end()), where);
     });

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <tuple>
 #include <utility>
 #include <vector>
@@ -97,9 +98,12 @@ inline double sign_test(int better, int worse) {
 
 // `metric` is read as success when above 0.5; `alike` names columns both experiments have whose
 // equality means the two runs did the same in that cycle (for the Treasure Game: options,
-// transitions, initiation). Throws when no run is common to both, or a column is missing.
+// transitions, initiation). `pairs` (strategy of A, strategy of B) compares A's runs of one
+// strategy with B's of another (B's taking A's seeds through Grid::seed_as); unlisted strategies
+// pair by name. Throws when no run is common to both, or a column is missing.
 inline std::vector<PairedCell> compare_paired(const Results& a, const Results& b, std::string_view metric,
-                                              const std::vector<std::string>& alike = {}) {
+                                              const std::vector<std::string>& alike = {},
+                                              const std::vector<std::pair<std::string, std::string>>& pairs = {}) {
   const auto& ga = a.grid();
   const auto& gb = b.grid();
   for (const auto* g : {&ga, &gb}) {
@@ -113,14 +117,20 @@ inline std::vector<PairedCell> compare_paired(const Results& a, const Results& b
   std::vector<PairedCell> out;
   for (std::size_t d = 0; d < ga.domains.size(); ++d)
     for (std::size_t s = 0; s < ga.strategies.size(); ++s) {
+      std::string strategy_b = ga.strategies[s];
+      for (const auto& [sa, sb_name] : pairs)
+        if (sa == strategy_b) {
+          strategy_b = sb_name;
+          break;
+        }
       const int db = detail::position_of(gb.domains, ga.domains[d]);
-      const int sb = detail::position_of(gb.strategies, ga.strategies[s]);
+      const int sb = detail::position_of(gb.strategies, strategy_b);
       if (db < 0 || sb < 0) continue;
       PairedCell cell;
       cell.domain = ga.domains[d];
-      cell.strategy = ga.strategies[s];
+      cell.strategy = strategy_b == ga.strategies[s] ? strategy_b : ga.strategies[s] + "/" + strategy_b;
       for (int t = 0; t < std::min(ga.trials, gb.trials); ++t) {
-        if (run_seed(ga.seed, ga.domains[d], ga.strategies[s], t) != run_seed(gb.seed, ga.domains[d], ga.strategies[s], t))
+        if (ga.seed_of(ga.domains[d], ga.strategies[s], t) != gb.seed_of(ga.domains[d], strategy_b, t))
           continue;  // another run under the same name
         bool paired = false;
         int difference = 0;  // successful cycles in b minus in a
