@@ -80,3 +80,53 @@ if(DPA_BUILD_TESTS)
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/outcomes
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_outcomes.cmake)
 endif()
+
+# Every program at its edges (examples/tests/expect_exit.cmake): a FIFO as input is refused without
+# blocking, values whose squares overflow are refused with their place, an output path that is a
+# file ends in one line and no abort, a check that fails leaves no files, and an exact probability
+# that would outgrow its bound falls back to Monte Carlo.
+if(DPA_BUILD_TESTS)
+  set(dpa_edge ${CMAKE_CURRENT_BINARY_DIR}/edge)
+  set(dpa_inputs ${CMAKE_CURRENT_SOURCE_DIR}/tests/inputs)
+  function(dpa_expect_exit name program expect)
+    cmake_parse_arguments(E "" "EXIT;FIFO;MAKE_FILE;OUT" "ARGS" ${ARGN})
+    set(extra)
+    if(DEFINED E_EXIT)
+      list(APPEND extra -DEXIT=${E_EXIT})
+    endif()
+    if(E_FIFO)
+      list(APPEND extra -DFIFO=${E_FIFO})
+    endif()
+    if(E_MAKE_FILE)
+      list(APPEND extra -DMAKE_FILE=${E_MAKE_FILE})
+    endif()
+    if(E_OUT)
+      list(APPEND extra -DOUT=${E_OUT} -DCLEAN_OUT=1)
+    endif()
+    add_test(NAME "examples: ${program} ${name}"
+             COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:${program}> -DNAME=${program} "-DARGS=${E_ARGS}"
+                     "-DEXPECT=${expect}" -DTIMEOUT=60 ${extra} -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_exit.cmake)
+  endfunction()
+  set(small ${dpa_inputs}/small-transitions.csv ${dpa_inputs}/small-initiation.csv)
+  dpa_expect_exit("refuses a FIFO as input without blocking" dataset_summary "is a FIFO"
+                  FIFO ${dpa_edge}/fifo-1 ARGS ${dpa_edge}/fifo-1 ${dpa_inputs}/small-initiation.csv)
+  dpa_expect_exit("refuses a FIFO as input without blocking" abstract "is a FIFO" FIFO ${dpa_edge}/fifo-2
+                  ARGS ${dpa_inputs}/small-transitions.csv ${dpa_edge}/fifo-2 --out ${dpa_edge}/out-fifo OUT ${dpa_edge}/out-fifo)
+  dpa_expect_exit("refuses a FIFO as input without blocking" plan "is a FIFO" FIFO ${dpa_edge}/fifo-3
+                  ARGS ${dpa_edge}/fifo-3 ${dpa_inputs}/coin-flips-problem.ppddl)
+  dpa_expect_exit("refuses state values whose squares overflow, with their place" abstract
+                  "huge-values-transitions.csv:2:[0-9]+ \\(column 's_0'\\).*beyond the limit"
+                  ARGS ${dpa_inputs}/huge-values-transitions.csv ${dpa_inputs}/huge-values-initiation.csv
+                       --out ${dpa_edge}/out-huge OUT ${dpa_edge}/out-huge)
+  dpa_expect_exit("refuses an output folder that is a file, before any work" abstract "is a regular file, not a folder"
+                  MAKE_FILE ${dpa_edge}/a-file ARGS ${small} --out ${dpa_edge}/a-file)
+  dpa_expect_exit("refuses an output folder under a file" treasure_game_play "a-file-2 is a regular file, not a folder"
+                  MAKE_FILE ${dpa_edge}/a-file-2 ARGS collect --domain 1 --eps 1 --steps 5 --out ${dpa_edge}/a-file-2/sub)
+  dpa_expect_exit("checks --svg-vars before it writes anything" abstract "--svg-vars 0,99: variable 99 is outside"
+                  ARGS ${small} --out ${dpa_edge}/out-svg --svg ${dpa_edge}/out-svg/svg --svg-vars 0,99 OUT ${dpa_edge}/out-svg)
+  dpa_expect_exit("refuses a negative thread count" abstract "--threads -5: must be >= 0"
+                  ARGS ${small} --out ${dpa_edge}/out-threads --threads -5)
+  dpa_expect_exit("estimates by Monte Carlo where the exact probability outgrows its bound" plan
+                  "not computed exactly.*--max-belief-states" EXIT 0
+                  ARGS ${dpa_inputs}/coin-flips-domain.ppddl ${dpa_inputs}/coin-flips-problem.ppddl --max-belief-states 100000)
+endif()

@@ -28,19 +28,15 @@
 #include <dpa/abstraction/describe.hpp>
 #include <dpa/agent/fidelity.hpp>
 #include <dpa/core/csv.hpp>
+#include <dpa/detail/atomic_file.hpp>
 #include <dpa/ppddl/writer.hpp>
 
 #include "model_rules.hpp"
+#include "program_io.hpp"
 
 namespace {
 
 using Model = dpa::Abstraction::Model;
-
-void write_file(const std::filesystem::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  if (!out) throw dpa::Error(fmt::format("abstract: cannot write {}", path.string()));
-}
 
 // One symbol's samples in the plane of state variables (a, b): a variable of the symbol's factor
 // takes the samples, the other axis spreads them evenly (the symbol says nothing about it).
@@ -66,10 +62,18 @@ std::string symbol_svg_body(const Model& m, int id, int a, int b, double x0, dou
   return out;
 }
 
-void write_svgs(const Model& m, const dpa::TransitionData& td, const std::filesystem::path& dir, int a, int b) {
-  if (a < 0 || b < 0 || a >= td.state_dim() || b >= td.state_dim())
-    throw dpa::Error(fmt::format("abstract: --svg-vars {},{} outside the state dimension {}", a, b, td.state_dim()));
-  std::filesystem::create_directories(dir);
+// Checked as soon as the data is read, long before the pictures are drawn.
+void check_svg_vars(const std::vector<int>& vars, dpa::Index state_dim) {
+  for (int v : vars)
+    if (v < 0 || v >= state_dim)
+      dpa::fail("--svg-vars {}: variable {} is outside the state dimension {} (0..{})", fmt::join(vars, ","), v, state_dim,
+                state_dim - 1);
+}
+
+// The pictures of the symbols as files to write: symbol_<id>.svg each and symbols.svg with all.
+std::vector<dpa::detail::OutputFile> symbol_svgs(const Model& m, const dpa::TransitionData& td,
+                                                 const std::filesystem::path& dir, int a, int b) {
+  std::vector<dpa::detail::OutputFile> files;
   const auto S = td.states();
   std::array<double, 4> range{S.row(a).minCoeff(), S.row(a).maxCoeff(), S.row(b).minCoeff(), S.row(b).maxCoeff()};
   for (int k : {0, 2})
@@ -80,12 +84,13 @@ void write_svgs(const Model& m, const dpa::TransitionData& td, const std::filesy
   std::string sheet = fmt::format("<svg xmlns='http://www.w3.org/2000/svg' width='{}' height='{}'>\n", cols * size,
                                   ((n + cols - 1) / cols) * size);
   for (int id = 0; id < n; ++id) {
-    write_file(dir / fmt::format("symbol_{}.svg", id),
-               fmt::format("<svg xmlns='http://www.w3.org/2000/svg' width='{0}' height='{0}'>\n{1}</svg>\n", size,
-                           symbol_svg_body(m, id, a, b, 0, 0, size, range)));
+    files.push_back({dir / fmt::format("symbol_{}.svg", id),
+                     fmt::format("<svg xmlns='http://www.w3.org/2000/svg' width='{0}' height='{0}'>\n{1}</svg>\n", size,
+                                 symbol_svg_body(m, id, a, b, 0, 0, size, range))});
     sheet += symbol_svg_body(m, id, a, b, (id % cols) * size, (id / cols) * size, size, range);
   }
-  write_file(dir / "symbols.svg", sheet + "</svg>\n");
+  files.push_back({dir / "symbols.svg", sheet + "</svg>\n"});
+  return files;
 }
 
 // The rows of the given episodes (transitions) and of the steps they recorded (initiation), in order.
@@ -103,14 +108,14 @@ EpisodeSplit split_last_episodes(const dpa::csv::Dataset& d, int held_out) {
   for (dpa::Index r = 0; r < t.size(); ++r)
     if (order.empty() || std::find(order.begin(), order.end(), t.episode(r)) == order.end()) order.push_back(t.episode(r));
   if (held_out < 1 || static_cast<std::size_t>(held_out) >= order.size())
-    throw dpa::Error(fmt::format("abstract: --holdout-episodes {} must leave at least one of the {} episodes to learn from",
+    throw dpa::Error(fmt::format("--holdout-episodes {} must leave at least one of the {} episodes to learn from",
                                  held_out, order.size()));
   const std::vector<std::int64_t> out(order.end() - held_out, order.end());
   std::vector<dpa::Index> run_start;  // first initiation row of each step
   for (dpa::Index r = 0; r < in.size(); ++r)
     if (run_start.empty() || in.state(r) != in.state(run_start.back())) run_start.push_back(r);
   if (static_cast<dpa::Index>(run_start.size()) != t.size())
-    throw dpa::Error(fmt::format("abstract: --holdout-episodes: the initiation rows form {} runs of one state, the "
+    throw dpa::Error(fmt::format("--holdout-episodes: the initiation rows form {} runs of one state, the "
                                  "transitions {} rows; they cannot be split by episode",
                                  run_start.size(), t.size()));
   EpisodeSplit s{{dpa::TransitionData(t.state_dim(), t.mask_tolerance()), dpa::InitiationData(in.state_dim())},
@@ -127,9 +132,7 @@ EpisodeSplit split_last_episodes(const dpa::csv::Dataset& d, int held_out) {
   return s;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app{"abstract: learn a PPDDL domain and problem from transition and initiation data"};
   std::string transitions_path, initiation_path, out_dir, svg_dir, domain_name = "TreasureGame";
   std::uint64_t seed = 0;
@@ -139,8 +142,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> previous;
   int holdout = 0;
   dpa_examples::ModelRules rules;
-  app.add_option("transitions", transitions_path, "transitions CSV")->required()->check(CLI::ExistingFile);
-  app.add_option("initiation", initiation_path, "initiation CSV")->required()->check(CLI::ExistingFile);
+  app.add_option("transitions", transitions_path, "transitions CSV")->required();
+  app.add_option("initiation", initiation_path, "initiation CSV")->required();
   app.add_option("--out", out_dir, "output folder (domain.ppddl, problem.ppddl, model.txt)")->required();
   app.add_option("--seed", seed, "random seed (the same seed gives the same files)");
   app.add_option("--threads", threads, "OpenMP threads (0 = default)");
@@ -150,20 +153,26 @@ int main(int argc, char** argv) {
   app.add_option("--svg-vars", svg_vars, "the two state variables of the pictures")->delimiter(',')->expected(2);
   dpa_examples::RuleOptions rule_options(app, rules);
   app.add_option("--previous", previous, "transitions and initiation CSV of an earlier prefix of the same data")
-      ->expected(2)->check(CLI::ExistingFile);
+      ->expected(2);
   app.add_option("--holdout-episodes", holdout,
                  "learn from all but the last N episodes and score the model on those (model fidelity on unseen data)")
       ->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
   rule_options.resolve();
-  if (!previous.empty() && !(rules.reuse_settings > 0)) {
-    std::fprintf(stderr, "abstract: --previous needs --reuse-settings G > 0 (the growth within which settings are reused)\n");
-    return 1;
-  }
+  // Everything that can be checked before the work starts, so that no file is written by a run that fails.
+  if (!previous.empty() && !(rules.reuse_settings > 0))
+    dpa::fail("--previous needs --reuse-settings G > 0 (the growth within which settings are reused)");
+  dpa_examples::require_at_least("--threads", threads, 0, "0 = all cores");
+  dpa_examples::require_input_file(transitions_path, "transitions");
+  dpa_examples::require_input_file(initiation_path, "initiation");
+  for (const auto& p : previous) dpa_examples::require_input_file(p, "--previous");
+  dpa_examples::prepare_output_folder(out_dir, "--out");
+  if (!svg_dir.empty()) dpa_examples::prepare_output_folder(svg_dir, "--svg");
 
-  try {
+  {
     dpa::abstraction::Stopwatch total;
     auto data = dpa::csv::read_dataset(transitions_path, initiation_path);
+    if (!svg_dir.empty()) check_svg_vars(svg_vars, data.transitions.state_dim());
     fmt::print("read {} transitions, {} initiation rows, {} episodes in {:.2f} s\n", data.transitions.size(),
                data.initiation.size(), data.transitions.initial_states().cols(), total.seconds());
     std::optional<dpa::csv::Dataset> held_out;
@@ -202,15 +211,17 @@ int main(int argc, char** argv) {
     before.reset();
     const auto& r = model.report();
 
-    std::filesystem::create_directories(out_dir);
+    // All files are written together: each to a temporary first, renamed only when all are complete.
     const std::filesystem::path out(out_dir);
-    dpa::ppddl::write_domain(model.domain(), out / "domain.ppddl");
+    std::vector<dpa::detail::OutputFile> files{{out / "domain.ppddl", dpa::ppddl::to_text(model.domain())}};
     if (model.goal_symbols())
-      dpa::ppddl::write_problem(model.problem(), out / "problem.ppddl");
+      files.push_back({out / "problem.ppddl", dpa::ppddl::to_text(model.problem())});
     else
       fmt::print("no goal symbols found: problem.ppddl not written\n");
-    write_file(out / "model.txt", dpa::abstraction::describe_model(model));
-    if (!svg_dir.empty()) write_svgs(model, data.transitions, svg_dir, svg_vars.at(0), svg_vars.at(1));
+    files.push_back({out / "model.txt", dpa::abstraction::describe_model(model)});
+    if (!svg_dir.empty())
+      for (auto& f : symbol_svgs(model, data.transitions, svg_dir, svg_vars.at(0), svg_vars.at(1))) files.push_back(std::move(f));
+    dpa::detail::write_files_atomically(files);
 
     const auto& ps = r.partition;
     if (ps.empty_mask_rows || ps.noise_rows || ps.tiny_pieces)
@@ -245,9 +256,12 @@ int main(int argc, char** argv) {
                model.partitions().size(), model.factors().size(), model.symbol_count(), model.actions().size(),
                model.goal_symbols() ? "found" : "none", r.seconds.total, total.seconds());
     fmt::print("wrote {}\n", (out / "domain.ppddl").string());
-  } catch (const dpa::Error& e) {
-    std::fprintf(stderr, "abstract: %s\n", e.what());
-    return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return dpa_examples::guarded_main("abstract", [&] { return run(argc, argv); });
 }

@@ -10,6 +10,8 @@
 #include <dpa/agent/goal_selector.hpp>
 #include <dpa/planning/search.hpp>
 
+#include "program_io.hpp"
+
 struct SwitchCorridor {
   enum { left, right, press };
   int x = 0;
@@ -41,14 +43,15 @@ struct SwitchCorridor {
 };
 static_assert(dpa::check_environment<SwitchCorridor>());
 
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app{"Discover-Plan-Act on a user-defined corridor with a switch and a door"};
   int cycles = 6;
   std::uint64_t seed = 1;
   app.add_option("--cycles", cycles, "cycles");
   app.add_option("--seed", seed, "seed");
   CLI11_PARSE(app, argc, argv);
-  try {
+  dpa_examples::require_at_least("--cycles", cycles, 1);
+  {
     dpa::agent::DiscoverPlanActConfig config;
     config.discovery.steps = 40;  // a small world needs little exploration
     config.collect.episodes = 4;
@@ -70,8 +73,9 @@ int main(int argc, char** argv) {
     }
     fmt::print("\ntask plan:\n{}\n", dpa::agent::format_plan(loop.names_of(loop.task_plan())));
     return 0;
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "custom_environment: {}\n", e.what());
-    return 1;
   }
+}
+
+int main(int argc, char** argv) {
+  return dpa_examples::guarded_main("custom_environment", [&] { return run(argc, argv); });
 }

@@ -1,6 +1,7 @@
 // dataset_summary: reads a transitions and an initiation CSV and prints what is in them.
 //   dataset_summary transitions.csv initiation.csv [--tolerance 1e-6]
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <set>
@@ -9,6 +10,8 @@
 #include <fmt/format.h>
 
 #include <dpa/core/csv.hpp>
+
+#include "program_io.hpp"
 
 namespace {
 
@@ -59,25 +62,29 @@ void print_summary(const dpa::csv::Dataset& data, double seconds, std::uintmax_t
   }
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app{"Summarize a dpa dataset (transitions + initiation CSV)"};
   std::string transitions, initiation;
   double tolerance = dpa::default_mask_tolerance;
-  app.add_option("transitions", transitions, "transitions CSV")->required()->check(CLI::ExistingFile);
-  app.add_option("initiation", initiation, "initiation CSV")->required()->check(CLI::ExistingFile);
+  app.add_option("transitions", transitions, "transitions CSV")->required();
+  app.add_option("initiation", initiation, "initiation CSV")->required();
   app.add_option("--tolerance", tolerance, "absolute tolerance below which a variable counts as unchanged")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
-  try {
+  dpa_examples::require_input_file(transitions, "transitions");
+  dpa_examples::require_input_file(initiation, "initiation");
+  if (!(tolerance >= 0) || !std::isfinite(tolerance)) dpa::fail("--tolerance {}: must be finite and >= 0", tolerance);
+  {
     auto start = std::chrono::steady_clock::now();
     auto data = dpa::csv::read_dataset(transitions, initiation, tolerance);
     double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     print_summary(data, seconds, std::filesystem::file_size(transitions) + std::filesystem::file_size(initiation));
-  } catch (const dpa::Error& e) {
-    fmt::print(stderr, "dataset_summary: {}\n", e.what());
-    return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return dpa_examples::guarded_main("dataset_summary", [&] { return run(argc, argv); });
 }

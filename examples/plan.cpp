@@ -3,10 +3,14 @@
 // and the time each stage took.
 //
 //   plan domain.ppddl problem.ppddl [--optimal | --fast] [--most-likely] [--simulate N] [--replan N]
+// When the exact success probability would carry more than --max-belief-states states (independent
+// probabilistic effects multiply them), it is estimated by Monte Carlo instead, with a message.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -15,6 +19,8 @@
 #include <dpa/planning/search.hpp>
 #include <dpa/planning/simulate.hpp>
 #include <dpa/ppddl/parser.hpp>
+
+#include "program_io.hpp"
 
 namespace {
 
@@ -30,18 +36,20 @@ std::string option_label(const dpa::planning::Action& a) {
   return at == std::string::npos ? std::string("-") : a.name.substr(0, at);
 }
 
-}  // namespace
+// Runs when the exact probability is out of reach and --simulate gave no run count of its own.
+constexpr std::size_t fallback_runs = 10'000;
 
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app{"Plan in a PPDDL model with dpa's built-in determinized planner"};
   std::string domain_path, problem_path;
   bool optimal = false, fast = false, most_likely = false;
   std::size_t simulate = 0, replan = 0, max_expansions = 1'000'000;
+  std::size_t max_belief_states = dpa::planning::default_max_belief_states;
   double max_seconds = 10;
   std::uint64_t seed = 0;
   std::vector<std::string> option_names;
-  app.add_option("domain", domain_path, "the PPDDL domain file")->required()->check(CLI::ExistingFile);
-  app.add_option("problem", problem_path, "the PPDDL problem file")->required()->check(CLI::ExistingFile);
+  app.add_option("domain", domain_path, "the PPDDL domain file")->required();
+  app.add_option("problem", problem_path, "the PPDDL problem file")->required();
   auto* optimal_flag = app.add_flag("--optimal", optimal, "A* with h_max: an optimal plan (the default)");
   app.add_flag("--fast", fast, "greedy best-first search with h_FF: a plan quickly")->excludes(optimal_flag);
   app.add_flag("--most-likely", most_likely, "cost -log p per outcome: the plan whose planned outcomes are most likely");
@@ -50,11 +58,19 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "seed of the simulations");
   app.add_option("--max-expansions", max_expansions, "search budget: expansions");
   app.add_option("--max-seconds", max_seconds, "search budget: seconds");
+  app.add_option("--max-belief-states", max_belief_states,
+                 "the most states the exact success probability may carry; beyond, it is estimated by Monte Carlo")
+      ->capture_default_str();
   app.add_option("--option-names", option_names, "option names, in id order (maps reference-style action names to ids)")
       ->delimiter(',');
   CLI11_PARSE(app, argc, argv);
+  dpa_examples::require_input_file(domain_path, "domain");
+  dpa_examples::require_input_file(problem_path, "problem");
+  dpa_examples::require_at_least("--max-expansions", max_expansions, std::size_t{1});
+  if (!(max_seconds > 0) || !std::isfinite(max_seconds)) dpa::fail("--max-seconds {}: must be finite and > 0", max_seconds);
+  dpa_examples::require_at_least("--max-belief-states", max_belief_states, std::size_t{1});
 
-  try {
+  {
     namespace pl = dpa::planning;
     auto t0 = std::chrono::steady_clock::now();
     auto domain = dpa::ppddl::read_domain(domain_path);
@@ -94,9 +110,17 @@ int main(int argc, char** argv) {
     fmt::print("cost {:.4f}, planned-trajectory probability {:.4f}, planned reward {:.2f}\n", plan->cost,
                plan->probability, plan->reward);
     auto t3 = std::chrono::steady_clock::now();
-    double exact = pl::success_probability(task, *plan);
+    const auto exact = pl::try_success_probability(task, *plan, max_belief_states);
     double exact_ms = ms_since(t3);
-    fmt::print("open-loop success probability (exact) {:.4f}\n", exact);
+    if (const double* p = std::get_if<double>(&exact)) {
+      fmt::print("open-loop success probability (exact) {:.4f}\n", *p);
+    } else {
+      const auto& overflow = std::get<pl::BeliefOverflow>(exact);
+      if (simulate == 0) simulate = fallback_runs;
+      fmt::print("open-loop success probability: not computed exactly, the distribution over states after step {} holds "
+                 "more than {} states (--max-belief-states); estimated by {} Monte Carlo runs below\n",
+                 overflow.step + 1, overflow.max_states, simulate);
+    }
     fmt::print("search: {} expanded, {} generated, {} evaluated\n", stats.expanded, stats.generated, stats.evaluated);
 
     double simulate_ms = 0, replan_ms = 0;
@@ -123,9 +147,12 @@ int main(int argc, char** argv) {
     if (simulate > 0) fmt::print(", simulate {:.3f} ms", simulate_ms);
     if (replan > 0) fmt::print(", replan runs {:.3f} ms", replan_ms);
     fmt::print("\n");
-  } catch (const dpa::Error& e) {
-    std::fprintf(stderr, "plan: %s\n", e.what());
-    return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return dpa_examples::guarded_main("plan", [&] { return run(argc, argv); });
 }

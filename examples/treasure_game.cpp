@@ -39,6 +39,7 @@
 
 #include "dpa_build_revision.hpp"  // DPA_BUILD_REVISION, generated at build time
 #include "model_rules.hpp"
+#include "program_io.hpp"
 
 namespace fs = std::filesystem;
 namespace tg = dpa::envs::treasure_game;
@@ -806,11 +807,17 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
-  for (auto& rules : rule_options) rules.resolve();
-  try {
-    if (*run_cmd) return run_command(run);
+  return dpa_examples::guarded_main("treasure_game", [&] {
+    for (auto& rules : rule_options) rules.resolve();
+    if (*run_cmd) {
+      dpa_examples::require_at_least("--threads", run.protocol.abstraction_threads, 0, "0 = all cores");
+      if (!run.map_file.empty()) dpa_examples::require_input_file(run.map_file, "--map");
+      return run_command(run);
+    }
     if (*exp_cmd) return experiment_command(exp);
     if (*merge_cmd) {
+      for (const auto& input : merge_inputs)
+        if (!fs::is_directory(input)) dpa_examples::require_input_file(input, "merge input");
       auto m = dpa::agent::merge_results(merge_inputs, merge_out);
       fmt::print("{}/results.csv: {} of {} rows\n", merge_out.string(), m.rows, m.rows_expected);
       for (const auto& r : m.incomplete_runs) fmt::print("  incomplete: {}\n", r);
@@ -825,9 +832,6 @@ int main(int argc, char** argv) {
       fmt::print("{}", plot(plot_dir));
       return 0;
     }
-  } catch (const std::exception& e) {
-    fmt::print(stderr, "treasure_game: {}\n", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

@@ -18,8 +18,12 @@
 #include <dpa/options/option.hpp>
 #include <dpa/options/search.hpp>
 
+#include <dpa/detail/atomic_file.hpp>
+
 #include <CLI/CLI.hpp>
 #include <fmt/core.h>
+
+#include "program_io.hpp"
 
 #include <chrono>
 #include <filesystem>
@@ -42,6 +46,10 @@ struct Source {
     if (!map_file.empty()) return tg::load_map(map_file);
     return tg::domain(domain == 0 ? 1 : domain);
   }
+  // Before any work: a map file must be a regular file (a FIFO would block the read).
+  void check() const {
+    if (!map_file.empty()) dpa_examples::require_input_file(map_file, "--map");
+  }
   void add_to(CLI::App* app) {
     app->add_option("--domain,-d", domain, "built-in domain 1..5 (default 1)")->check(CLI::Range(1, 5));
     app->add_option("--map,-m", map_file, "a map file instead of a built-in domain");
@@ -49,13 +57,7 @@ struct Source {
   }
 };
 
-void write_text(const std::filesystem::path& path, const std::string& text) {
-  dpa::io::svg::Document::write_file_atomically(path, text);
-}
-
-}  // namespace
-
-int main(int argc, char** argv) {
+int run_program(int argc, char** argv) {
   CLI::App app{"The Treasure Game of the Discover-Plan-Act paper"};
   app.require_subcommand(1);
 
@@ -103,8 +105,10 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
 
-  try {
+  {
     if (*render) {
+      render_src.check();
+      if (!render_svg.empty()) dpa_examples::prepare_output_file(render_svg, "--svg");
       auto map = render_src.load();
       fmt::print("{}", tg::ascii(map));
       if (!render_svg.empty()) {
@@ -112,6 +116,8 @@ int main(int argc, char** argv) {
         fmt::print("wrote {}\n", render_svg);
       }
     } else if (*run) {
+      run_src.check();
+      if (!animate_svg.empty()) dpa_examples::prepare_output_file(animate_svg, "--animate");
       TreasureGame game(run_src.load(), {.toggle_probability = run_src.toggle});
       opt::OptionSet options;
       if (hand_plan) {
@@ -146,6 +152,7 @@ int main(int argc, char** argv) {
       }
       if (runs > 1) fmt::print("goal reached in {} of {} runs\n", wins, runs);
     } else if (*solve) {
+      solve_src.check();
       TreasureGame game(solve_src.load(), {.toggle_probability = 1.0, .fixed_step = solve_step, .start_noise = false});
       dpa::Rng rng(1);
       game.reset(rng);
@@ -161,6 +168,12 @@ int main(int argc, char** argv) {
       for (auto id : *r.plan) fmt::print("{} ", options[id].name(game));
       fmt::print("\n");
     } else if (*collect) {
+      collect_src.check();
+      dpa_examples::require_at_least("--d-eps", d_eps, 0);
+      dpa_examples::require_at_least("--d-steps", d_steps, 0);
+      dpa_examples::require_at_least("--eps", dpa_eps, 0);
+      dpa_examples::require_at_least("--steps", dpa_steps, 0, "0 = Table 2's");
+      dpa_examples::prepare_output_folder(out_dir, "--out");
       TreasureGame game(collect_src.load(), {.toggle_probability = collect_src.toggle});
       int d = collect_src.domain == 0 ? 1 : collect_src.domain;
       if (dpa_steps == 0) dpa_steps = collect_src.map_file.empty() ? tg::paper_dpa_steps[d - 1] : 150;
@@ -170,29 +183,37 @@ int main(int argc, char** argv) {
       opt::discover(game, options, {.episodes = d_eps, .steps = d_steps}, rng, {}, &ds);
       opt::CollectStats cs;
       auto data = opt::collect(game, options, {.episodes = dpa_eps, .steps = dpa_steps}, rng, {}, &cs);
-      std::filesystem::create_directories(out_dir);
       auto dir = std::filesystem::path(out_dir);
-      dpa::csv::write_transitions(data.transitions, dir / "transitions.csv");
-      dpa::csv::write_initiation(data.initiation, dir / "initiation.csv");
       std::string names;
       for (dpa::OptionId id = 0; id < static_cast<dpa::OptionId>(options.size()); ++id)
         names += fmt::format("{} {}\n", id, options[id].name(game));
-      write_text(dir / "options.txt", names);
+      // The three files of one dataset are renamed into place together, once all are written.
+      dpa::detail::write_files_atomically({{dir / "transitions.csv", dpa::csv::format_transitions(data.transitions)},
+                                           {dir / "initiation.csv", dpa::csv::format_initiation(data.initiation)},
+                                           {dir / "options.txt", names}});
       fmt::print("{} options discovered ({} primitive steps); {} transitions, {} initiation rows, {} goals; wrote {}\n",
                  options.size(), ds.primitive_steps, data.transitions.size(), data.initiation.size(), cs.goals,
                  dir.string());
     } else if (*write_maps) {
-      std::filesystem::create_directories(maps_dir);
+      dpa_examples::prepare_output_folder(maps_dir, "--out");
+      std::vector<dpa::detail::OutputFile> files;
       for (int n = 1; n <= 5; ++n) {
         auto base = std::filesystem::path(maps_dir) / fmt::format("domain{}", n);
-        write_text(base.string() + ".map", std::string(tg::domain_text(n)));
-        tg::render(tg::domain(n)).save(base.string() + ".svg");
+        files.push_back({base.string() + ".map", std::string(tg::domain_text(n))});
+        files.push_back({base.string() + ".svg", tg::render(tg::domain(n)).str()});
+      }
+      dpa::detail::write_files_atomically(files);
+      for (int n = 1; n <= 5; ++n) {
+        auto base = std::filesystem::path(maps_dir) / fmt::format("domain{}", n);
         fmt::print("wrote {}.map and {}.svg\n", base.string(), base.string());
       }
     }
-  } catch (const dpa::Error& e) {
-    fmt::print(stderr, "error: {}\n", e.what());
-    return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return dpa_examples::guarded_main("treasure_game_play", [&] { return run_program(argc, argv); });
 }

@@ -1,12 +1,15 @@
 #include <dpa/core/csv.hpp>
 
 #include <bit>
+#include <fstream>
+#include <iterator>
 #include <cstring>
 #include <limits>
 #include <map>
 #include <random>
 #include <set>
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <catch2/catch.hpp>
@@ -20,7 +23,7 @@ namespace {
 
 bool bit_identical(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
 
-// Doubles that stress the shortest round-trip formatting.
+// Doubles that stress the shortest round-trip formatting, within the magnitude the reader accepts.
 std::vector<double> awkward_doubles(dpa::Rng& rng) {
   std::vector<double> v{0.0,
                         -0.0,
@@ -28,8 +31,9 @@ std::vector<double> awkward_doubles(dpa::Rng& rng) {
                         -std::numeric_limits<double>::denorm_min(),
                         2.2250738585072009e-308,  // largest subnormal
                         std::numeric_limits<double>::min(),
-                        std::numeric_limits<double>::max(),
-                        -std::numeric_limits<double>::max(),
+                        dpa::max_magnitude,
+                        -dpa::max_magnitude,
+                        std::nextafter(dpa::max_magnitude, 0.0),
                         0.1,
                         1.0 / 3.0,
                         0.929,
@@ -39,7 +43,7 @@ std::vector<double> awkward_doubles(dpa::Rng& rng) {
   std::uniform_int_distribution<std::uint64_t> bits;
   while (v.size() < 64) {
     double d = std::bit_cast<double>(bits(rng));
-    if (std::isfinite(d)) v.push_back(d);
+    if (std::abs(d) <= dpa::max_magnitude) v.push_back(d);
   }
   return v;
 }
@@ -141,7 +145,34 @@ TEST_CASE("CSV reader reports each bad input with file, line and column", "[csv]
   CHECK_THROWS_WITH(t("option,s_0,next_s_0,next_options\n0,1,2,1 x\n"), Contains("column 'next_options'"));
   CHECK_THROWS_WITH(t("option,s_0,next_s_0\n0,1,2\n\n0,1,2\n"), Contains("empty line"));
   CHECK_THROWS_WITH(i("option,feasible,s_0\n0,yes,1\n"), Contains("i.csv:2:2 (column 'feasible')"));
+  // finite values whose squares would overflow the learners
+  CHECK_THROWS_WITH(t("option,s_0,next_s_0\n0,1e300,2\n"), Contains("t.csv:2:2 (column 's_0')") && Contains("beyond the limit"));
+  CHECK_NOTHROW(t("option,s_0,next_s_0\n0,1e149,2\n"));
+  // a long or binary field is quoted as a short, escaped excerpt
+  const std::string long_field = "option,s_0,next_s_0\n0," + std::string(100000, 'x') + ",2\n";
+  try {
+    t(long_field.c_str());
+    FAIL("a 100,000-byte field was accepted");
+  } catch (const dpa::Error& e) {
+    CHECK(std::string(e.what()).size() < 400);
+    CHECK_THAT(e.what(), Contains("... (100000 bytes)"));
+  }
+  CHECK_THROWS_WITH(t("option,s_0,next_s_0\n0,\x01\xff,2\n"), Contains("'\\x01\\xff' is not a number"));
   CHECK_THROWS_WITH(dpa::csv::read_transitions("/nonexistent/dir/t.csv"), Contains("/nonexistent/dir/t.csv") && Contains("cannot open"));
+}
+
+TEST_CASE("CSV reader refuses a FIFO without blocking on it", "[csv]") {
+  const std::string fifo = temp_path("fifo.csv");
+  std::filesystem::remove(fifo);
+  REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
+  CHECK_THROWS_WITH(dpa::csv::read_transitions(fifo), Catch::Contains("FIFO"));  // nobody writes: a read would block
+  std::filesystem::remove(fifo);
+}
+
+TEST_CASE("CSV reader skips a UTF-8 byte order mark", "[csv]") {
+  auto t = dpa::csv::parse_transitions("\xEF\xBB\xBFoption,s_0,next_s_0\n0,1,2\n", "t.csv");
+  REQUIRE(t.size() == 1);
+  CHECK(t.state(0)(0) == 1.0);
 }
 
 TEST_CASE("The two tables of a dataset must agree", "[csv]") {
@@ -163,6 +194,25 @@ TEST_CASE("A failed write leaves no partial file", "[csv]") {
   t.append(0, State::Zero(1), State::Ones(1), -1);
   CHECK_THROWS_WITH(dpa::csv::write_transitions(t, "/nonexistent/dir/t.csv"), Catch::Contains("cannot open for writing"));
   CHECK(!std::filesystem::exists("/nonexistent/dir/t.csv.tmp"));
+}
+
+TEST_CASE("Files written together change all or none when one cannot be written", "[csv][atomic]") {
+  const std::filesystem::path dir = temp_path("together");
+  std::filesystem::create_directories(dir);
+  dpa::detail::write_file_atomically(dir / "domain.ppddl", "old domain");
+  const std::vector<dpa::detail::OutputFile> files{{dir / "domain.ppddl", "new domain"},
+                                                   {dir / "missing" / "model.txt", "new model"}};
+  CHECK_THROWS_WITH(dpa::detail::write_files_atomically(files), Catch::Contains("model.txt"));
+  std::ifstream in(dir / "domain.ppddl");
+  std::string kept((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  CHECK(kept == "old domain");  // not replaced: its partner failed before any rename
+  CHECK(std::distance(std::filesystem::directory_iterator(dir), std::filesystem::directory_iterator{}) == 1);
+  dpa::detail::write_files_atomically({{dir / "domain.ppddl", "new domain"}, {dir / "model.txt", "new model"}});
+  std::ifstream again(dir / "domain.ppddl");
+  std::string now((std::istreambuf_iterator<char>(again)), std::istreambuf_iterator<char>());
+  CHECK(now == "new domain");
+  CHECK(std::filesystem::exists(dir / "model.txt"));
+  std::filesystem::remove_all(dir);
 }
 
 TEST_CASE("The published Treasure Game dataset reads with the counts of its README", "[csv][reference]") {

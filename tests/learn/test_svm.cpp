@@ -252,6 +252,9 @@ TEST_CASE("RbfSvm rejects bad input", "[svm]") {
   Points nan = X;
   nan(1, 4) = std::nan("");
   CHECK_THROWS_WITH(svm.fit(nan, y, rng), Catch::Contains("NaN"));
+  Points huge = X;
+  huge(0, 2) = 1e300;  // finite, but its square overflows: SMO would iterate on NaN to its limit
+  CHECK_THROWS_WITH(svm.fit(huge, y, rng), Catch::Contains("point 2") && Catch::Contains("max_magnitude"));
   CHECK_THROWS_AS(RbfSvm({.c = 0}), dpa::Error);
   CHECK_THROWS_AS(RbfSvm({.gamma = -1}), dpa::Error);
   CHECK_THROWS_AS(RbfSvm({.platt_folds = 1}), dpa::Error);

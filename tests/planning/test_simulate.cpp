@@ -1,5 +1,9 @@
 #include <dpa/planning/simulate.hpp>
 
+#include <variant>
+
+#include <fmt/format.h>
+
 #include <catch2/catch.hpp>
 
 #include "planning_fixtures.hpp"
@@ -70,4 +74,31 @@ TEST_CASE("Simulation refuses a plan that does not belong to the task", "[planni
   bad.outcomes = {0};
   dpa::Rng rng(0);
   CHECK_THROWS_WITH(pl::simulate(task, bad, 1, rng), Catch::Contains("step 0 names action 3"));
+}
+
+TEST_CASE("The exact success probability stops at its bound on the states it carries", "[planning][simulate]") {
+  // Each action flips eight independent coins: 2^8 states after the first step, 2^16 after the second.
+  std::string flips_a, flips_b, preds;
+  for (int k = 0; k < 8; ++k) {
+    flips_a += fmt::format(" (probabilistic 0.5 (a{}))", k);
+    flips_b += fmt::format(" (probabilistic 0.5 (b{}))", k);
+    preds += fmt::format(" (a{0}) (b{0})", k);
+  }
+  auto m = dpa::test::model_from_text(
+      fmt::format("(define (domain Flips) (:predicates (one) (two){})"
+                  " (:action first :parameters () :effect (and (one){}))"
+                  " (:action second :parameters () :precondition (one) :effect (and (two){})))",
+                  preds, flips_a, flips_b),
+      "(define (problem p) (:domain Flips) (:init) (:goal (two)))");
+  pl::Task task = pl::compile(m.domain, m.problem);
+  auto plan = pl::DeterminizedAStar::optimal().solve(task, {});
+  REQUIRE(plan);
+  REQUIRE(plan->size() == 2);
+  const auto within = pl::try_success_probability(task, *plan, 70'000);
+  REQUIRE(std::holds_alternative<double>(within));
+  CHECK(std::get<double>(within) == Approx(1.0));
+  const auto beyond = pl::try_success_probability(task, *plan, 1'000);
+  REQUIRE(std::holds_alternative<pl::BeliefOverflow>(beyond));
+  CHECK(std::get<pl::BeliefOverflow>(beyond).step == 1);  // 256 states fit after the first step, 65,536 do not
+  CHECK_THROWS_WITH(pl::success_probability(task, *plan, 1'000), Catch::Contains("more than 1000"));
 }

@@ -11,10 +11,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include <fcntl.h>
 #include <sys/mman.h>
-#include <sys/stat.h>
-#include <unistd.h>
 #include <limits>
 #include <optional>
 #include <set>
@@ -27,10 +24,14 @@
 #include "dpa/core/error.hpp"
 #include "dpa/core/types.hpp"
 #include "dpa/detail/atomic_file.hpp"
+#include "dpa/detail/regular_file.hpp"
 
 namespace dpa::csv {
 
 namespace detail {
+
+// The UTF-8 byte order mark some editors put at the start of a text file; it is skipped.
+inline constexpr std::string_view utf8_bom = "\xEF\xBB\xBF";
 
 // What one header column holds.
 enum class Field { option, feasible, state, next_state, episode, reward, done, goal, next_options };
@@ -44,7 +45,9 @@ struct Column {
 // Splits the text into lines on the fly and fields within a line, keeping line numbers for messages.
 class Cursor {
 public:
-  Cursor(std::string_view text, std::string source) : text_(text), source_(std::move(source)) {}
+  Cursor(std::string_view text, std::string source) : text_(text), source_(std::move(source)) {
+    if (text_.starts_with(utf8_bom)) pos_ = utf8_bom.size();
+  }
 
   const std::string& source() const { return source_; }
   std::size_t line_number() const { return line_; }
@@ -63,7 +66,7 @@ public:
 
   [[noreturn]] void error(std::size_t column, std::string_view column_name, const std::string& what) const {
     if (column_name.empty()) fail("{}:{}: {}", source_, line_, what);
-    fail("{}:{}:{} (column '{}'): {}", source_, line_, column, column_name, what);
+    fail("{}:{}:{} (column '{}'): {}", source_, line_, column, excerpt(column_name), what);
   }
 
 private:
@@ -154,6 +157,13 @@ inline Header parse_header(Cursor& cursor, bool transitions) {
   if (!seen.contains("option")) cursor.error(0, "", "missing required column 'option'");
   if (!transitions && !seen.contains("feasible")) cursor.error(0, "", "missing required column 'feasible'");
   if (states.empty()) cursor.error(0, "", "missing required state columns s_0 ... s_{n-1}");
+  // Every s_k below the largest must be there, so a largest k beyond the column count names a gap
+  // (and the dimension below cannot overflow).
+  if (static_cast<std::size_t>(*states.rbegin()) >= names.size()) {
+    int k = 0;
+    while (states.contains(k)) ++k;
+    cursor.error(0, "", fmt::format("missing required column 's_{}'", k));
+  }
   header.state_dim = *states.rbegin() + 1;
   for (int k = 0; k < header.state_dim; ++k) {
     if (!states.contains(k)) cursor.error(0, "", fmt::format("missing required column 's_{}'", k));
@@ -164,15 +174,21 @@ inline Header parse_header(Cursor& cursor, bool transitions) {
   return header;
 }
 
-// Field parsers: the whole field must be consumed.
+// Field parsers: the whole field must be consumed, and a number lie within dpa::max_magnitude (its
+// square must not overflow a double in the learners).
 inline double parse_double(const Cursor& cursor, std::size_t column, std::string_view name, std::string_view text) {
   double value = 0;
   auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
   if (text.empty()) cursor.error(column, name, "empty value; expected a number");
-  if (ec == std::errc::result_out_of_range) cursor.error(column, name, fmt::format("value '{}' is out of range", text));
+  if (ec == std::errc::result_out_of_range)
+    cursor.error(column, name, fmt::format("value '{}' is out of the range of a double", excerpt(text)));
   if (ec != std::errc{} || ptr != text.data() + text.size())
-    cursor.error(column, name, fmt::format("'{}' is not a number", text));
-  if (!std::isfinite(value)) cursor.error(column, name, fmt::format("value '{}' is not finite", text));
+    cursor.error(column, name, fmt::format("'{}' is not a number", excerpt(text)));
+  if (!std::isfinite(value)) cursor.error(column, name, fmt::format("value '{}' is not finite", excerpt(text)));
+  if (std::abs(value) > max_magnitude)
+    cursor.error(column, name,
+                 fmt::format("value '{}' is beyond the limit |v| <= {:g} (its square would overflow a double)",
+                             excerpt(text), max_magnitude));
   return value;
 }
 
@@ -188,7 +204,8 @@ inline std::size_t parse_double_field(const Cursor& cursor, std::size_t column, 
                                       std::string_view rest, double& out) {
   auto [ptr, ec] = std::from_chars(rest.data(), rest.data() + rest.size(), out);
   const auto length = static_cast<std::size_t>(ptr - rest.data());
-  if (ec == std::errc{} && length > 0 && (length == rest.size() || *ptr == ',') && std::isfinite(out)) return length;
+  if (ec == std::errc{} && length > 0 && (length == rest.size() || *ptr == ',') && std::abs(out) <= max_magnitude)
+    return length;
   const std::size_t field = field_length(rest);
   out = parse_double(cursor, column, name, rest.substr(0, field));
   return field;
@@ -199,7 +216,7 @@ inline std::int64_t parse_integer(const Cursor& cursor, std::size_t column, std:
   auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
   if (text.empty()) cursor.error(column, name, "empty value; expected an integer");
   if (ec != std::errc{} || ptr != text.data() + text.size())
-    cursor.error(column, name, fmt::format("'{}' is not an integer", text));
+    cursor.error(column, name, fmt::format("'{}' is not an integer", excerpt(text)));
   return value;
 }
 
@@ -213,7 +230,7 @@ inline OptionId parse_option(const Cursor& cursor, std::size_t column, std::stri
 inline bool parse_flag(const Cursor& cursor, std::size_t column, std::string_view name, std::string_view text) {
   if (text == "0") return false;
   if (text == "1") return true;
-  cursor.error(column, name, fmt::format("'{}' is not a flag; expected 0 or 1", text));
+  cursor.error(column, name, fmt::format("'{}' is not a flag; expected 0 or 1", excerpt(text)));
 }
 
 // Walks the fields of one data line, reporting ragged rows. The callback gets the rest of the line
@@ -242,23 +259,13 @@ void for_each_field(const Cursor& cursor, std::string_view line, std::size_t exp
 class FileText {
 public:
   explicit FileText(const std::filesystem::path& path) {
-    int fd = ::open(path.c_str(), O_RDONLY);
-    if (fd < 0) fail("{}: cannot open for reading", path.string());
-    struct stat info {};
-    if (::fstat(fd, &info) != 0 || !S_ISREG(info.st_mode)) {
-      ::close(fd);
-      fail("{}: not a regular file", path.string());
-    }
-    size_ = static_cast<std::size_t>(info.st_size);
+    const dpa::detail::RegularFile file(path);  // refuses a FIFO, device or folder without blocking
+    size_ = file.size();
     if (size_ > 0) {
-      void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
-      if (p == MAP_FAILED) {
-        ::close(fd);
-        fail("{}: cannot map the file into memory", path.string());
-      }
+      void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE | MAP_POPULATE, file.descriptor(), 0);
+      if (p == MAP_FAILED) fail("{}: cannot map the file into memory", path.string());
       data_ = static_cast<const char*>(p);
     }
-    ::close(fd);
   }
   FileText(const FileText&) = delete;
   FileText& operator=(const FileText&) = delete;

@@ -42,6 +42,20 @@ using Mask = std::vector<int>;
 // and far above the rounding noise of normalising integer pixel positions (~1e-16).
 inline constexpr Scalar default_mask_tolerance = 1e-6;
 
+// The largest magnitude of a state value the readers and learners accept. Learners square
+// differences of states (kernels, distances, variances), and the square of anything beyond about
+// 1.3e154 overflows a double into inf and then NaN; 1e150 leaves room for sums of many such terms.
+inline constexpr Scalar max_magnitude = 1e150;
+
+// The first column of X that holds a value beyond max_magnitude (NaN and inf included), or -1.
+template <typename Derived>
+Index column_beyond_magnitude(const Eigen::MatrixBase<Derived>& X) {
+  for (Index j = 0; j < X.cols(); ++j)
+    for (Index i = 0; i < X.rows(); ++i)
+      if (!(std::abs(X(i, j)) <= max_magnitude)) return j;
+  return -1;
+}
+
 // The mask of a transition s -> s_next: the variables i with |s_next_i - s_i| > tolerance.
 template <typename DerivedA, typename DerivedB>
 Mask changed_variables(const Eigen::MatrixBase<DerivedA>& s, const Eigen::MatrixBase<DerivedB>& s_next,

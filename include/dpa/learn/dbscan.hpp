@@ -49,6 +49,12 @@ public:
       if (d >= X.rows()) fail("Dbscan::cluster: dims holds {}, but X has dimension {}", d, X.rows());
     for (int d : dims)
       if (!X.row(d).allFinite()) fail("Dbscan::cluster: X holds a NaN or infinite value in dimension {}", d);
+    // Beyond it squared distances overflow and the grid's cell coordinates are no longer numbers.
+    for (int d : dims)
+      if (const Index j = column_beyond_magnitude(X.row(d)); j >= 0)
+        fail("Dbscan::cluster: point {} holds {:g} in dimension {}, beyond dpa::max_magnitude = {:g} (its square would "
+             "overflow a double)",
+             j, X(d, j), d, max_magnitude);
 
     const detail::GridIndex index(X, dims, config_.eps);
     const double eps2 = config_.eps * config_.eps;

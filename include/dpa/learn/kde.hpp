@@ -54,6 +54,7 @@ public:
   static GaussianKde from_points(Points points, double bandwidth) {
     if (points.cols() == 0 || points.rows() == 0) fail("GaussianKde::from_points: points are empty ({} x {})", points.rows(), points.cols());
     if (!points.allFinite()) fail("GaussianKde::from_points: points hold a NaN or infinite value");
+    check_magnitude(points, "from_points");
     if (!(bandwidth > 0) || !std::isfinite(bandwidth)) fail("GaussianKde::from_points: bandwidth {} must be finite and > 0", bandwidth);
     GaussianKde kde({.method = GaussianKdeConfig::Bandwidth::fixed, .bandwidth = bandwidth});
     kde.set(std::move(points), bandwidth);
@@ -66,6 +67,7 @@ public:
     (void)rng;
     if (X.cols() == 0 || X.rows() == 0) fail("GaussianKde::fit: X is empty ({} x {})", X.rows(), X.cols());
     if (!X.allFinite()) fail("GaussianKde::fit: X holds a NaN or infinite value");
+    check_magnitude(X, "fit");
     at_edge_ = false;
     cv_scores_.clear();
     double h = config_.bandwidth;
@@ -131,6 +133,14 @@ public:
 private:
   static double log_normaliser(double n, double h, Index d) {
     return std::log(n) + 0.5 * static_cast<double>(d) * std::log(2 * std::numbers::pi * h * h);
+  }
+
+  // Squared distances between points beyond dpa::max_magnitude overflow into inf and NaN.
+  static void check_magnitude(const Points& X, const char* what) {
+    if (const Index j = column_beyond_magnitude(X); j >= 0)
+      fail("GaussianKde::{}: point {} holds a value of magnitude {:g}, beyond dpa::max_magnitude = {:g} (its square "
+           "would overflow a double)",
+           what, j, X.col(j).cwiseAbs().maxCoeff(), max_magnitude);
   }
 
   void require_fitted(const char* what) const {

@@ -53,6 +53,11 @@ inline std::vector<std::int8_t> check_training_set(const Points& X, const Labels
   if (X.cols() == 0 || X.rows() == 0) fail("{}: X is empty ({} x {})", who, X.rows(), X.cols());
   if (y.size() != X.cols()) fail("{}: {} labels for {} points (X has one point per column)", who, y.size(), X.cols());
   if (!X.allFinite()) fail("{}: X holds a NaN or infinite value", who);
+  // Beyond it the kernel's squared distances overflow, and SMO would iterate on NaN to its limit.
+  if (const Index j = column_beyond_magnitude(X); j >= 0)
+    fail("{}: point {} holds a value of magnitude {:g}, beyond dpa::max_magnitude = {:g} (its square would overflow "
+         "a double)",
+         who, j, X.col(j).cwiseAbs().maxCoeff(), max_magnitude);
   std::vector<std::int8_t> out(static_cast<std::size_t>(y.size()));
   n_pos = n_neg = 0;
   for (Index i = 0; i < y.size(); ++i) {

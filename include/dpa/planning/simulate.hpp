@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <map>
 #include <optional>
+#include <variant>
 #include <vector>
 
 #include "dpa/core/error.hpp"
@@ -88,11 +89,26 @@ inline SimulationResult simulate(const Task& task, const Plan& plan, std::size_t
   return result;
 }
 
+// The most states the exact probability carries at once. Each is a bitset in a map node, about a
+// hundred bytes for the abstraction's models, so the default bounds the belief near 100 MB; a plan
+// whose outcomes are independent coin flips doubles its support with each flip and reaches it soon.
+inline constexpr std::size_t default_max_belief_states = 1'000'000;
+
+// Why an exact probability was not computed: the step at which the distribution over states first
+// held more than the bound.
+struct BeliefOverflow {
+  std::size_t step = 0;        // 0-based step of the plan
+  std::size_t max_states = 0;  // the bound that was exceeded
+};
+
 // The exact probability that the open-loop plan succeeds, by carrying the distribution over states
-// along the plan. Its support can grow with each probabilistic step; plans from the abstraction stay
-// small because failure outcomes are absorbing and most actions have one or two outcomes.
-inline double success_probability(const Task& task, const Plan& plan) {
+// along the plan, or the step at which that distribution outgrows `max_states` (then the caller can
+// estimate the probability by simulate() instead). Plans from the abstraction stay small because
+// failure outcomes are absorbing and most actions have one or two outcomes.
+inline std::variant<double, BeliefOverflow> try_success_probability(const Task& task, const Plan& plan,
+                                                                   std::size_t max_states = default_max_belief_states) {
   detail::check_plan(task, plan);
+  if (max_states == 0) fail("planning::success_probability: max_states must be >= 1");
   std::map<StateBits, double> belief{{task.init, 1.0}};
   double reached = 0;
   std::vector<Word> next(task.words());
@@ -111,10 +127,22 @@ inline double success_probability(const Task& task, const Plan& plan) {
         after[next] += p * act.outcomes[o].probability;
       }
       if (act.noop_probability > 0) after[s] += p * act.noop_probability;
+      if (after.size() > max_states) return BeliefOverflow{k, max_states};
     }
     belief.swap(after);
   }
   return reached;
+}
+
+// The exact probability; a distribution over more than `max_states` states is a dpa::Error naming
+// the bound (try_success_probability() reports it without throwing).
+inline double success_probability(const Task& task, const Plan& plan, std::size_t max_states = default_max_belief_states) {
+  const auto result = try_success_probability(task, plan, max_states);
+  if (const auto* overflow = std::get_if<BeliefOverflow>(&result))
+    fail("planning::success_probability: the distribution over states after step {} of the plan holds more than {} "
+         "states (max_states); estimate the probability with planning::simulate instead",
+         overflow->step + 1, overflow->max_states);
+  return std::get<double>(result);
 }
 
 struct ReplanConfig {

@@ -8,11 +8,9 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <optional>
 #include <set>
-#include <sstream>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -22,6 +20,7 @@
 #include <fmt/format.h>
 
 #include "dpa/core/error.hpp"
+#include "dpa/detail/regular_file.hpp"
 #include "dpa/ppddl/ast.hpp"
 
 namespace dpa::ppddl {
@@ -57,7 +56,10 @@ inline std::string lowered(std::string_view s) {
 
 class Reader {
 public:
-  Reader(std::string_view text, std::string source) : text_(text), source_(std::move(source)) {}
+  Reader(std::string_view text, std::string source) : text_(text), source_(std::move(source)) {
+    // A UTF-8 byte order mark (some editors write one) is not part of the text; columns start after it.
+    if (text_.starts_with("\xEF\xBB\xBF")) pos_ = 3;
+  }
 
   [[noreturn]] void error(std::size_t line, std::size_t column, const std::string& what) const {
     fail("{}:{}:{}: {}", source_, line, column, printable(what));
@@ -115,8 +117,8 @@ public:
         node.line = line;
         node.column = column;
         if (stack.empty()) {
-          if (top) error(line, column, fmt::format("unexpected text '{}' after the end of the {}", node.atom, expected));
-          error(line, column, fmt::format("expected '(' to open the {}, found '{}'", expected, node.atom));
+          if (top) error(line, column, fmt::format("unexpected text '{}' after the end of the {}", excerpt(node.atom), expected));
+          error(line, column, fmt::format("expected '(' to open the {}, found '{}'", expected, excerpt(node.atom)));
         }
         stack.back().items.push_back(std::move(node));
       }
@@ -197,25 +199,25 @@ public:
   std::string name(const Node& node, std::string_view what) const {
     if (node.is_list) error(node, fmt::format("expected the {}, found a list", what));
     if (!node.atom.empty() && node.atom.front() == '?')
-      error(node, fmt::format("{}: variables ('{}') are not supported; dpa reads propositional PPDDL", what, node.atom));
-    if (!is_name(node.atom)) error(node, fmt::format("'{}' is not a valid {}", node.atom, what));
+      error(node, fmt::format("{}: variables ('{}') are not supported; dpa reads propositional PPDDL", what, excerpt(node.atom)));
+    if (!is_name(node.atom)) error(node, fmt::format("'{}' is not a valid {}", excerpt(node.atom), what));
     return std::string(node.atom);
   }
 
   // (define (<kind> NAME) ...): returns the name and checks the head.
   std::string define_header(const Node& top, std::string_view kind) const {
-    if (!iequals(head(top), "define")) error(top, fmt::format("expected '(define ({} ...)', found '({}'", kind, head(top)));
+    if (!iequals(head(top), "define")) error(top, fmt::format("expected '(define ({} ...)', found '({}'", kind, excerpt(head(top))));
     if (top.items.size() < 2 || !top.items[1].is_list) error(top, fmt::format("'define' needs '({} NAME)' next", kind));
     const Node& header = top.items[1];
     if (!iequals(head(header), kind))
-      error(header, fmt::format("expected '({} NAME)', found '({}'", kind, head(header)));
+      error(header, fmt::format("expected '({} NAME)', found '({}'", kind, excerpt(head(header))));
     if (header.items.size() != 2) error(header, fmt::format("'({} NAME)' takes exactly one name", kind));
     return name(header.items[1], fmt::format("{} name", kind));
   }
 
   // A 0-ary atom "(p)", resolved against the declared predicates when there are any.
   std::string atom(const Node& node, std::string_view context) const {
-    if (!node.is_list) error(node, fmt::format("{}: expected '(predicate)', found '{}'", context, node.atom));
+    if (!node.is_list) error(node, fmt::format("{}: expected '(predicate)', found '{}'", context, excerpt(node.atom)));
     if (node.items.empty()) error(node, fmt::format("{}: empty '()' where a '(predicate)' belongs", context));
     if (node.items.front().is_list) error(node, fmt::format("{}: expected a predicate name after '('", context));
     if (predicates_ && node.items.size() == 1) {  // the common case, without building messages
@@ -226,7 +228,7 @@ public:
       error(node, fmt::format("{}: {} are not supported", context, *what));
     if (node.items.size() > 1)
       error(node.items[1], fmt::format("{}: predicate '{}' has arguments; only 0-ary predicates are supported", context,
-                                       node.items.front().atom));
+                                       excerpt(node.items.front().atom)));
     std::string p = name(node.items.front(), "predicate name");
     return resolve(p, node.items.front(), context);
   }
@@ -234,7 +236,7 @@ public:
   std::string resolve(const std::string& p, const Node& at, std::string_view context) const {
     if (!predicates_) return p;
     auto it = predicates_->find(lowered(p));
-    if (it == predicates_->end()) error(at, fmt::format("{}: unknown predicate '{}' (not declared in :predicates)", context, p));
+    if (it == predicates_->end()) error(at, fmt::format("{}: unknown predicate '{}' (not declared in :predicates)", context, excerpt(p)));
     return it->second;  // the declared spelling, so that case differences never make two facts
   }
 
@@ -264,15 +266,17 @@ public:
     if (auto slash = text.find('/'); slash != std::string_view::npos) {
       auto numerator = integer(text.substr(0, slash));
       auto denominator = integer(text.substr(slash + 1));
-      if (!numerator || !denominator) error(node, fmt::format("'{}' is not a probability", text));
-      if (*denominator == 0) error(node, fmt::format("probability '{}' divides by zero", text));
+      if (!numerator || !denominator) error(node, fmt::format("'{}' is not a probability", excerpt(text)));
+      if (*denominator == 0) error(node, fmt::format("probability '{}' divides by zero", excerpt(text)));
       value = static_cast<double>(*numerator) / static_cast<double>(*denominator);
     } else {
-      auto parsed = number(text);
-      if (!parsed) error(node, fmt::format("'{}' is not a probability", text));
+      NumberFault fault{};
+      auto parsed = number(text, &fault);
+      if (fault == NumberFault::out_of_range) error(node, fmt::format("probability {} is outside [0, 1]", excerpt(text)));
+      if (!parsed) error(node, fmt::format("'{}' is not a probability", excerpt(text)));
       value = *parsed;
     }
-    if (!(value >= 0 && value <= 1)) error(node, fmt::format("probability {} is outside [0, 1]", text));
+    if (!(value >= 0 && value <= 1)) error(node, fmt::format("probability {} is outside [0, 1]", excerpt(text)));
     return value;
   }
 
@@ -283,7 +287,11 @@ public:
     return value;
   }
 
-  static std::optional<double> number(std::string_view text) {
+  // Why number() found no value: not a decimal at all, or one beyond what a double holds.
+  enum class NumberFault { not_a_number, out_of_range };
+
+  static std::optional<double> number(std::string_view text, NumberFault* fault = nullptr) {
+    if (fault) *fault = NumberFault::not_a_number;
     if (text.empty()) return std::nullopt;
     std::string copy(text);  // from_chars for double wants no leading '+', and ".5" must work
     if (copy.front() == '+') copy.erase(0, 1);
@@ -291,7 +299,10 @@ public:
     if (copy.size() > 1 && copy[0] == '-' && copy[1] == '.') copy.insert(1, "0");
     double value = 0;
     auto [ptr, ec] = std::from_chars(copy.data(), copy.data() + copy.size(), value, std::chars_format::fixed);
-    if (ec != std::errc{} || ptr != copy.data() + copy.size() || !std::isfinite(value)) return std::nullopt;
+    const bool whole = ptr == copy.data() + copy.size();
+    if (fault && whole && (ec == std::errc::result_out_of_range || (ec == std::errc{} && !std::isfinite(value))))
+      *fault = NumberFault::out_of_range;
+    if (ec != std::errc{} || !whole || !std::isfinite(value)) return std::nullopt;
     return value;
   }
 
@@ -300,7 +311,7 @@ public:
   using Distribution = std::vector<Outcome>;
 
   Distribution effect(const Node& node, std::string_view context) const {
-    if (!node.is_list) error(node, fmt::format("{}: expected an effect, found '{}'", context, node.atom));
+    if (!node.is_list) error(node, fmt::format("{}: expected an effect, found '{}'", context, excerpt(node.atom)));
     if (node.items.empty()) return {Outcome{}};
     auto h = head(node);
     if (iequals(h, "and")) {
@@ -358,7 +369,10 @@ public:
     if (!fluent.is_list || fluent.items.size() != 1 || fluent.items[0].is_list || !iequals(fluent.items[0].atom, "reward"))
       error(fluent, fmt::format("'{}': only the '(reward)' fluent is supported", h));
     const Node& amount = node.items[2];
-    std::optional<double> value = amount.is_list ? std::nullopt : number(amount.atom);
+    NumberFault fault = NumberFault::not_a_number;
+    std::optional<double> value = amount.is_list ? std::nullopt : number(amount.atom, &fault);
+    if (!value && fault == NumberFault::out_of_range)
+      error(amount, fmt::format("'{}': the amount '{}' is a number out of the range of a double", h, excerpt(amount.atom)));
     if (!value) error(amount, fmt::format("'{}': the amount must be a number (numeric expressions are not supported)", h));
     return increase ? *value : -*value;
   }
@@ -419,14 +433,8 @@ inline const std::set<std::string, std::less<>>& supported_requirements() {
   return r;
 }
 
-inline std::string read_file(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail("{}: cannot open the file for reading", path.string());
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  if (in.bad()) fail("{}: reading failed", path.string());
-  return std::move(buffer).str();
-}
+// The file's text; a FIFO, device or folder is refused rather than read (it could block forever).
+inline std::string read_file(const std::filesystem::path& path) { return dpa::detail::read_regular_file(path); }
 
 }  // namespace detail
 
@@ -446,7 +454,7 @@ inline Domain parse_domain(std::string_view text, const std::string& source) {
   bool seen_predicates = false, seen_requirements = false;
   for (std::size_t i = 2; i < top.items.size(); ++i) {
     const detail::Node& section = top.items[i];
-    if (!section.is_list) in.error(section, fmt::format("expected a '(:section ...)' in the domain, found '{}'", section.atom));
+    if (!section.is_list) in.error(section, fmt::format("expected a '(:section ...)' in the domain, found '{}'", excerpt(section.atom)));
     std::string keyword = detail::lowered(in.head(section));
     if (keyword == ":requirements") {
       if (seen_requirements) in.error(section, "':requirements' appears twice");
@@ -458,7 +466,7 @@ inline Domain parse_domain(std::string_view text, const std::string& source) {
         if (!detail::supported_requirements().count(req))
           in.error(r, fmt::format("requirement '{}' is not supported (dpa reads propositional PPDDL: :strips, "
                                   ":negative-preconditions, :probabilistic-effects, :rewards)",
-                                  r.atom));
+                                  excerpt(r.atom)));
         domain.requirements.emplace_back(r.atom);
       }
     } else if (keyword == ":predicates") {
@@ -471,10 +479,10 @@ inline Domain parse_domain(std::string_view text, const std::string& source) {
           in.error(p, "':predicates' holds one '(name)' per predicate");
         if (p.items.size() > 1)
           in.error(p.items[1], fmt::format("predicate '{}' has parameters; only 0-ary predicates are supported",
-                                           p.items.front().atom));
+                                           excerpt(p.items.front().atom)));
         std::string name = in.name(p.items.front(), "predicate name");
         if (!declared.emplace(detail::lowered(name), name).second)
-          in.error(p, fmt::format("predicate '{}' is declared twice", name));
+          in.error(p, fmt::format("predicate '{}' is declared twice", excerpt(name)));
         domain.predicates.push_back(std::move(name));
       }
       in.set_predicates(&declared);
@@ -484,18 +492,18 @@ inline Domain parse_domain(std::string_view text, const std::string& source) {
       Action action;
       action.name = in.name(section.items[1], "action name");
       if (!action_names.insert(detail::lowered(action.name)).second)
-        in.error(section.items[1], fmt::format("action '{}' is defined twice", action.name));
-      const std::string context = fmt::format("action '{}'", action.name);
+        in.error(section.items[1], fmt::format("action '{}' is defined twice", excerpt(action.name)));
+      const std::string context = fmt::format("action '{}'", excerpt(action.name));
       bool have_parameters = false, have_precondition = false, have_effect = false;
       for (std::size_t k = 2; k < section.items.size(); k += 2) {
         const auto& key = section.items[k];
         if (key.is_list || key.atom.empty() || key.atom.front() != ':')
           in.error(key, fmt::format("{}: expected ':parameters', ':precondition' or ':effect'", context));
-        if (k + 1 >= section.items.size()) in.error(key, fmt::format("{}: '{}' has no value", context, key.atom));
+        if (k + 1 >= section.items.size()) in.error(key, fmt::format("{}: '{}' has no value", context, excerpt(key.atom)));
         const auto& value = section.items[k + 1];
         std::string field = detail::lowered(key.atom);
         auto once = [&](bool& seen) {
-          if (seen) in.error(key, fmt::format("{}: '{}' appears twice", context, key.atom));
+          if (seen) in.error(key, fmt::format("{}: '{}' appears twice", context, excerpt(key.atom)));
           seen = true;
         };
         if (field == ":parameters") {
@@ -512,7 +520,7 @@ inline Domain parse_domain(std::string_view text, const std::string& source) {
           once(have_effect);
           action.outcomes = in.action_effect(value, context + ", :effect");
         } else {
-          in.error(key, fmt::format("{}: '{}' is not supported (only :parameters, :precondition, :effect)", context, key.atom));
+          in.error(key, fmt::format("{}: '{}' is not supported (only :parameters, :precondition, :effect)", context, excerpt(key.atom)));
         }
       }
       if (!have_effect) action.outcomes = {Outcome{}};
@@ -522,7 +530,7 @@ inline Domain parse_domain(std::string_view text, const std::string& source) {
     } else {
       in.error(section, fmt::format("'{}' is not supported (dpa reads propositional PPDDL: :requirements, "
                                     ":predicates and :action only)",
-                                    in.head(section)));
+                                    excerpt(in.head(section))));
     }
   }
   return domain;
@@ -545,10 +553,10 @@ inline Problem parse_problem(std::string_view text, const std::string& source, c
   std::set<std::string> init;
   for (std::size_t i = 2; i < top.items.size(); ++i) {
     const detail::Node& section = top.items[i];
-    if (!section.is_list) in.error(section, fmt::format("expected a '(:section ...)' in the problem, found '{}'", section.atom));
+    if (!section.is_list) in.error(section, fmt::format("expected a '(:section ...)' in the problem, found '{}'", excerpt(section.atom)));
     std::string keyword = detail::lowered(in.head(section));
     auto once = [&](bool& seen) {
-      if (seen) in.error(section, fmt::format("'{}' appears twice", in.head(section)));
+      if (seen) in.error(section, fmt::format("'{}' appears twice", excerpt(in.head(section))));
       seen = true;
     };
     if (keyword == ":domain") {
@@ -556,7 +564,7 @@ inline Problem parse_problem(std::string_view text, const std::string& source, c
       if (section.items.size() != 2) in.error(section, "'(:domain NAME)' takes exactly one name");
       problem.domain = in.name(section.items[1], "domain name");
       if (domain && !detail::iequals(problem.domain, domain->name))
-        in.error(section.items[1], fmt::format("the problem is for domain '{}', not '{}'", problem.domain, domain->name));
+        in.error(section.items[1], fmt::format("the problem is for domain '{}', not '{}'", excerpt(problem.domain), excerpt(domain->name)));
     } else if (keyword == ":objects") {
       if (section.items.size() > 1) in.error(section, "objects are not supported; dpa reads propositional PPDDL");
     } else if (keyword == ":init") {
@@ -568,7 +576,7 @@ inline Problem parse_problem(std::string_view text, const std::string& source, c
         if (fact.is_list && !fact.items.empty() && detail::iequals(in.head(fact), "="))
           in.error(fact, "':init': numeric fluents ('=') are not supported");
         std::string p = in.atom(fact, "':init'");
-        if (!init.insert(detail::lowered(p)).second) in.error(fact, fmt::format("':init': fact '{}' is listed twice", p));
+        if (!init.insert(detail::lowered(p)).second) in.error(fact, fmt::format("':init': fact '{}' is listed twice", excerpt(p)));
         problem.init.push_back(std::move(p));
       }
     } else if (keyword == ":goal") {
@@ -585,7 +593,7 @@ inline Problem parse_problem(std::string_view text, const std::string& source, c
     } else if (keyword.empty()) {
       in.error(section, "expected a '(:section ...)' in the problem");
     } else {
-      in.error(section, fmt::format("'{}' is not supported (dpa reads :domain, :init, :goal)", in.head(section)));
+      in.error(section, fmt::format("'{}' is not supported (dpa reads :domain, :init, :goal)", excerpt(in.head(section))));
     }
   }
   if (!seen_domain) in.error(top, "the problem has no '(:domain NAME)'");

@@ -7,14 +7,13 @@
 #include <charconv>
 #include <cstdint>
 #include <filesystem>
-#include <fstream>
 #include <optional>
-#include <sstream>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "dpa/core/error.hpp"
+#include "dpa/detail/regular_file.hpp"
 
 namespace dpa::envs::treasure_game {
 
@@ -145,7 +144,7 @@ public:
         } else if (trimmed == "[links]") {
           section = Section::links;
         } else {
-          error(1, fmt::format("unknown section '{}' (expected [grid], [objects] or [links])", trimmed));
+          error(1, fmt::format("unknown section '{}' (expected [grid], [objects] or [links])", excerpt(trimmed)));
         }
         continue;
       }
@@ -185,7 +184,7 @@ private:
       map_.toggle_probability = p;
     } else {
       error(t[0].second, fmt::format("unknown header line '{}' (expected name, toggle_probability or a [section])",
-                                     t[0].first));
+                                     excerpt(t[0].first)));
     }
   }
 
@@ -206,7 +205,7 @@ private:
         case 'L': tile = Tile::ladder; break;
         default:
           error(static_cast<int>(i) + 1,
-                fmt::format("unknown grid character '{}' (expected '/', 'L', ' ' or '.')", line[i]));
+                fmt::format("unknown grid character '{}' (expected '/', 'L', ' ' or '.')", excerpt(line.substr(i, 1))));
       }
       map_.tiles.push_back(tile);
     }
@@ -218,7 +217,7 @@ private:
     T value{};
     auto [ptr, ec] = std::from_chars(token.first.data(), token.first.data() + token.first.size(), value);
     if (ec != std::errc{} || ptr != token.first.data() + token.first.size())
-      error(token.second, fmt::format("'{}' is not a number", token.first));
+      error(token.second, fmt::format("'{}' is not a number", excerpt(token.first)));
     return value;
   }
 
@@ -255,7 +254,7 @@ private:
   void object(std::string_view line) {
     auto t = tokens(line);
     auto kind = kind_of(t[0].first);
-    if (!kind) error(t[0].second, fmt::format("unknown object '{}' (expected door, lever, key, bolt or gold)", t[0].first));
+    if (!kind) error(t[0].second, fmt::format("unknown object '{}' (expected door, lever, key, bolt or gold)", excerpt(t[0].first)));
     bool has_value = *kind == ObjectKind::door || *kind == ObjectKind::lever || *kind == ObjectKind::bolt;
     std::size_t want = has_value ? 4 : 3;
     if (t.size() != want)
@@ -266,7 +265,7 @@ private:
     o.cy = number<int>(t[2]);
     if (has_value) {
       auto v = value_of(*kind, t[3].first);
-      if (!v) error(t[3].second, fmt::format("'{}' is not a {} state ({})", t[3].first, kind_name(*kind), value_words(*kind)));
+      if (!v) error(t[3].second, fmt::format("'{}' is not a {} state ({})", excerpt(t[3].first), kind_name(*kind), value_words(*kind)));
       o.value = *v;
     }
     if (o.cx < 0 || o.cy < 0 || o.cx >= map_.width || o.cy >= map_.height)
@@ -364,12 +363,9 @@ inline Map parse_map(std::string_view text, const std::string& source) {
   return detail::MapParser(text, source).parse();
 }
 
+// Reads only a regular file: a FIFO or device is refused instead of blocking the read.
 inline Map load_map(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail("{}: cannot open the map file", path.string());
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parse_map(text.str(), path.string());
+  return parse_map(dpa::detail::read_regular_file(path), path.string());
 }
 
 inline std::string Map::to_text() const {

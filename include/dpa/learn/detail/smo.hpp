@@ -14,6 +14,7 @@
 #include <span>
 #include <vector>
 
+#include "dpa/core/error.hpp"
 #include "dpa/core/types.hpp"
 #include "dpa/learn/detail/kernel_cache.hpp"
 
@@ -22,7 +23,10 @@ namespace dpa::learn::detail {
 struct SmoSettings {
   double eps = 1e-3;  // stop when the maximal violating pair violates by less than this
   bool shrinking = true;
-  std::int64_t max_iterations = 0;  // 0: max(10^7, 100 l), libsvm's default
+  // 0: max(10^7, 100 l), libsvm's bound. libsvm stops there with a warning and the unconverged
+  // solution; here reaching it is a dpa::Error, so that a degenerate problem ends with a message that
+  // names the bound instead of returning a model nobody can trust.
+  std::int64_t max_iterations = 0;
 };
 
 struct SmoSolution {
@@ -30,7 +34,6 @@ struct SmoSolution {
   double rho = 0;             // decision value f(x) = sum_i y_i alpha_i K(x_i, x) - rho
   double objective = 0;
   std::int64_t iterations = 0;
-  bool reached_max_iterations = false;
 };
 
 // Solves the dual over the points `points[k]` of the cache (k = 0..l-1) with labels y[k] in {-1, +1}
@@ -61,12 +64,12 @@ public:
       ++iter;
       step(i, j);
     }
+    if (iter >= max_iter)
+      fail("learn::SmoSolver: no convergence within {} iterations (SmoSettings::max_iterations) on {} points with "
+           "tolerance {:g}; the kernel is degenerate for these data",
+           max_iter, l_, eps_);
     SmoSolution out;
     out.iterations = iter;
-    if (iter >= max_iter) {
-      out.reached_max_iterations = true;
-      unshrink_all();
-    }
     out.rho = compute_rho();
     double obj = 0;
     for (Index k = 0; k < l_; ++k) obj += alpha_[u(k)] * (G_[u(k)] - 1.0);
@@ -97,6 +100,11 @@ private:
     for (Index k = 0; k < l_; ++k) {
       sub_[u(k)] = k;
       QD_[u(k)] = kernel.diag(orig_[u(k)]);
+      // A NaN or inf here (a point whose squared norm overflows) would make SMO iterate to its limit.
+      if (!std::isfinite(QD_[u(k)]))
+        fail("learn::SmoSolver: the kernel value K(x, x) of point {} is {}; its squared norm overflows a double "
+             "(coordinates beyond dpa::max_magnitude?)",
+             orig_[u(k)], QD_[u(k)]);
     }
     alpha_.assign(u(l_), 0.0);
     if (!alpha0.empty()) alpha_.assign(alpha0.begin(), alpha0.end());
