@@ -8,7 +8,8 @@ target_link_libraries(dpa_catch_main PUBLIC Catch2::Catch2)
 
 add_library(dpa_test_support INTERFACE)
 target_include_directories(dpa_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_definitions(dpa_test_support INTERFACE DPA_REFERENCE_DATA_DIR="${DPA_REFERENCE_DATA_DIR}")
+target_compile_definitions(dpa_test_support INTERFACE DPA_REFERENCE_DATA_DIR="${DPA_REFERENCE_DATA_DIR}"
+                                                     DPA_EXAMPLE_MAPS_DIR="${PROJECT_SOURCE_DIR}/examples/maps")
 target_link_libraries(dpa_test_support INTERFACE dpa::dpa dpa_warnings Catch2::Catch2)
 
 # Optional oracle: libsvm (linked by the learner tests only; the definition is global so that every

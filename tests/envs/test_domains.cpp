@@ -1,9 +1,11 @@
 #include <dpa/envs/treasure_game/domains.hpp>
 #include <dpa/envs/treasure_game/game.hpp>
+#include <dpa/envs/treasure_game/map.hpp>
 #include <dpa/options/search.hpp>
 
 #include <catch2/catch.hpp>
 
+#include <filesystem>
 #include <string>
 
 using dpa::Rng;
@@ -141,4 +143,16 @@ TEST_CASE("Domain texts round-trip through the map format", "[domains]") {
     auto again = tg::parse_map(m.to_text(), "again");
     CHECK(again.to_text() == m.to_text());
   }
+}
+
+TEST_CASE("The gated example map reads and has domain 3's minimal solution of 19 options", "[domains][maps]") {
+  const auto map = tg::load_map(std::filesystem::path(DPA_EXAMPLE_MAPS_DIR) / "gated-1.map");
+  CHECK(map.count(ObjectKind::lever) == 1);
+  CHECK(map.count(ObjectKind::key) == 1);
+  CHECK(map.count(ObjectKind::bolt) == 1);
+  TreasureGame g(map, GameConfig{.toggle_probability = 1.0, .fixed_step = 3, .start_noise = false});
+  Rng rng(1);
+  g.reset(rng);
+  CHECK(minimal_length(g, paper_options(g)) == 19);
+  CHECK(minimal_length(g, opt::all_options(g)) == 19);
 }
