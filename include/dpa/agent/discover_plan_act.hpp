@@ -1,4 +1,4 @@
-// The Discover-Plan-Act loop (Algorithm 1 of Sartor et al.; discover-plan-act.md §2): each cycle
+// The Discover-Plan-Act loop (Algorithm 1 of Sartor et al.): each cycle
 // discovers options and collects data after replaying the exploration plan ω^EX, rebuilds the
 // symbolic model on all data, plans ω^EX to a target from the goal selector, and scores the model by
 // planning ω^g to the task goal and executing it in the environment. The only place that knows the order.

@@ -1,4 +1,4 @@
-// Goal selectors (intrinsic motivation, discover-plan-act.md §6): each cycle the agent asks one for a
+// Goal selectors (intrinsic motivation, the paper's Section on goal babbling): each cycle the agent asks one for a
 // low-level target state; a plan to it (ω^EX) pushes the next cycle's exploration towards that state.
 // Action babbling never proposes one; goal babbling picks a visited state; distance babbling the far
 // one; novelty babbling one holding the symbol the agent has seen least.

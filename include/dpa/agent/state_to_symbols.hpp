@@ -1,4 +1,4 @@
-// Translating a low-level state into symbols (discover-plan-act.md §7): a classifier learns "near
+// Translating a low-level state into symbols (as in the paper's goal translation): a classifier learns "near
 // the target" against the rest of the visited states, and the best-scoring conjunction of symbols on
 // the factors it reads becomes the goal of P_target (or, over every factor, a problem's init).
 #pragma once

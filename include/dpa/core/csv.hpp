@@ -1,4 +1,4 @@
-// Reading and writing the dataset interchange format (shared/data/README.md of the project):
+// Reading and writing the dataset interchange format (the published Treasure Game dataset's; columns in the README):
 // a transitions table and an initiation table, comma-separated, one header line.
 // Reading is one pass over the file held in memory, std::from_chars per field and no per-row
 // allocation; every fault is a dpa::Error naming the file, the line and the column.

@@ -119,7 +119,7 @@ namespace detail {
 
 // Environments may provide `available_mask()` (bit i = primitive i) to answer five questions with
 // one call, and `one_shot(i)` for primitives whose option acts exactly once (the Treasure Game's
-// interact, discover-plan-act.md §3.3). Without them, available(i) is asked per primitive and every
+// interact, as the paper runs it). Without them, available(i) is asked per primitive and every
 // option repeats its primitive.
 template <typename Env>
 std::uint64_t available_mask(const Env& env) {
@@ -217,7 +217,7 @@ struct PlanResult {
 };
 
 // Executes a plan open-loop: each option from wherever the previous one left; an option that cannot
-// run is skipped (discover-plan-act.md §4.3). With stop_at_goal the plan ends once the goal holds.
+// run is skipped, as in the paper's check runs. With stop_at_goal the plan ends once the goal holds.
 // before_option(k, can_start) is called before option k runs or is skipped, with the environment in
 // the state the option meets (agent::trace_plan records it there); it must not change the environment.
 template <Environment Env, typename BeforeOption = detail::NoHook>

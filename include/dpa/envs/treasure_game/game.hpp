@@ -1,6 +1,6 @@
 // The Treasure Game (Konidaris et al. 2018) with the Discover-Plan-Act primitives: go_up, go_down,
 // go_left, go_right, interact (no jump, no NOP). The physics is the reference game's, pixel for pixel
-// (shared/reference/treasure-game.md §2-§6); `interact` also picks up the key and the gold (§10.2).
+// of the original Treasure Game; `interact` also picks up the key and the gold.
 #pragma once
 
 #include <algorithm>
@@ -85,7 +85,7 @@ public:
     check_primitive(i);
     return names[static_cast<std::size_t>(i)];
   }
-  // interact acts once per option (discover-plan-act.md §3.3): the options layer asks this.
+  // interact acts once per option (as the paper runs it): the options layer asks this.
   bool one_shot(int i) const { return i == interact; }
 
   State reset(Rng& rng) {
@@ -154,7 +154,7 @@ public:
            (can_go_right() ? 8u : 0u) | (interact_target() >= 0 ? 16u : 0u);
   }
 
-  // One primitive step (treasure-game.md §3.2 without jump). An unavailable move does nothing, but
+  // One primitive step (the original's, without jump). An unavailable move does nothing, but
   // gravity still runs and the step still costs -1, as in the reference.
   Scalar step(int i, Rng& rng) {
     int dx = 0, dy = 0;
@@ -234,7 +234,7 @@ public:
     return k;
   }
 
-  // ---- probe predicates (treasure-game.md §2.1) ----------------------------------------------
+  // ---- probe predicates of the original game ----------------------------------------------
   bool can_go_left() const { return !blocks(tile_at_px(x_ - 16, y_ + 4)) && !blocks(tile_at_px(x_ - 16, y_ + 44)); }
   bool can_go_right() const { return !blocks(tile_at_px(x_ + 16, y_ + 4)) && !blocks(tile_at_px(x_ + 16, y_ + 44)); }
   bool can_go_up() const {
@@ -325,7 +325,7 @@ private:
   }
 
   // Sets a value; if it changed, fires the object's links for the new value. Objects whose links are
-  // firing are skipped, which is what stops two coupled levers from looping (treasure-game.md §1.3).
+  // firing are skipped, which is what stops two coupled levers from looping.
   void assign(std::size_t i, bool v, Rng& rng) {
     auto& s = objects_[i];
     if (s.value == v) return;

@@ -18,7 +18,7 @@
 
 namespace dpa::envs::treasure_game {
 
-// One colour per sprite role of the original renderer (treasure-game.md §9); swap any of them.
+// One colour per sprite role of the original renderer; swap any of them.
 struct Palette {
   std::string background = "#1a1a2e";
   std::string wall = "#6b4f3a";
