@@ -16,13 +16,27 @@ if(EXISTS ${DPA_REFERENCE_DATA_DIR}/s2s-treasure-game/reference-domain.ppddl)
     COMMAND dpa_ppddl_corpus ${dpa_reference_ppddl})
 endif()
 
+# The dataset CSV reader the same way: the broken files of tests/core/csv-corpus are each refused
+# with a positioned, short, printable message, and valid tables are a fixed point of format∘parse.
+add_executable(dpa_csv_corpus csv_fuzz.cpp csv_corpus_main.cpp)
+target_link_libraries(dpa_csv_corpus PRIVATE dpa::dpa dpa_warnings)
+add_test(NAME "csv: the reader refuses every file of the broken corpus"
+  COMMAND dpa_csv_corpus --expect-error ${CMAKE_CURRENT_SOURCE_DIR}/../core/csv-corpus)
+add_test(NAME "csv: valid tables are a fixed point of format after parse"
+  COMMAND dpa_csv_corpus ${PROJECT_SOURCE_DIR}/examples/tests/inputs/small-transitions.csv
+          ${PROJECT_SOURCE_DIR}/examples/tests/inputs/small-initiation.csv)
+
 if(DPA_BUILD_FUZZERS)
   if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    add_executable(dpa_fuzz_csv csv_fuzz.cpp)
+    target_link_libraries(dpa_fuzz_csv PRIVATE dpa::dpa dpa_warnings)
+    target_compile_options(dpa_fuzz_csv PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_options(dpa_fuzz_csv PRIVATE -fsanitize=fuzzer,address,undefined)
     add_executable(dpa_fuzz_ppddl_parser ppddl_parser_fuzz.cpp)
     target_link_libraries(dpa_fuzz_ppddl_parser PRIVATE dpa::dpa dpa_warnings)
     target_compile_options(dpa_fuzz_ppddl_parser PRIVATE -fsanitize=fuzzer,address,undefined)
     target_link_options(dpa_fuzz_ppddl_parser PRIVATE -fsanitize=fuzzer,address,undefined)
   else()
-    message(STATUS "dpa: the PPDDL fuzz target needs clang (libFuzzer); skipped with ${CMAKE_CXX_COMPILER_ID}")
+    message(STATUS "dpa: the fuzz targets need clang (libFuzzer); skipped with ${CMAKE_CXX_COMPILER_ID}")
   endif()
 endif()
