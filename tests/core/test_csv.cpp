@@ -128,6 +128,9 @@ TEST_CASE("CSV reader reports each bad input with file, line and column", "[csv]
   CHECK_THROWS_WITH(t("option,next_s_0\n"), Contains("state columns"));
   CHECK_THROWS_WITH(t("option,s_0,next_s_0,colour\n"), Contains("t.csv:1:4") && Contains("'colour'") && Contains("unknown column"));
   CHECK_THROWS_WITH(t("option,s_0,next_s_0,s_0\n"), Contains("duplicate column"));
+  // a negative or signed index is no state column (found by the CSV fuzz target: "s_-4" wrote out of bounds)
+  CHECK_THROWS_WITH(t("option,s_0,next_s_0,s_-4\n0,1,2,3\n"), Contains("'s_-4'") && Contains("unknown column"));
+  CHECK_THROWS_WITH(t("option,s_0,next_s_0,s_+1\n0,1,2,3\n"), Contains("unknown column"));
   CHECK_THROWS_WITH(i("option,s_0\n"), Contains("missing required column 'feasible'"));
   CHECK_THROWS_WITH(i("option,feasible,s_0,reward\n"), Contains("unknown column"));
   // ragged rows

@@ -94,7 +94,8 @@ inline std::optional<int> suffix_index(std::string_view name, std::string_view p
   if (name.size() <= prefix.size() || name.substr(0, prefix.size()) != prefix) return std::nullopt;
   int value = 0;
   auto digits = name.substr(prefix.size());
-  if (digits.size() > 1 && digits[0] == '0') return std::nullopt;
+  // Digits only: from_chars would take "s_-4" as index -4 and the reader would write before its rows.
+  if (digits[0] < '0' || digits[0] > '9' || (digits.size() > 1 && digits[0] == '0')) return std::nullopt;
   auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), value);
   if (ec != std::errc{} || ptr != digits.data() + digits.size()) return std::nullopt;
   return value;
