@@ -1,7 +1,24 @@
 // Benchmarks of the skills-to-symbols abstraction on the published Treasure Game data: partitioning,
 // effects, preconditions and the whole build, each with 1 and 2 OpenMP threads. The build reports
 // its per-stage wall times as counters (seconds).
+//
+// `bench_abstraction --chain DIR [--threads N] [--keep A]`: the chain of one run's builds instead. DIR
+// holds `treasure_game run --save-data`'s transitions.csv, initiation.csv and cycles.csv; for every
+// cycle's prefix of the data it builds the model from scratch and from the previous cycle's model
+// (settings reuse, and with --keep A the preconditions kept where they label A of the new data right),
+// each chain in a process of its own, and prints the two build times side by side with the peak
+// memory of each process.
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -11,6 +28,7 @@
 
 #include <dpa/abstraction/abstraction.hpp>
 #include <dpa/core/csv.hpp>
+#include <dpa/learn/feature_selection.hpp>
 
 #include "reference_data.hpp"
 
@@ -92,6 +110,164 @@ void BM_Build(benchmark::State& state) {
 }
 BENCHMARK(BM_Build)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 
+// The programs' model rules (examples/model_rules.hpp), which the loop's builds use.
+dpa::Abstraction chain_abstraction(int threads, double keep) {
+  dpa::AbstractionConfig config;
+  config.threads = threads;
+  config.grounding.require_support = true;
+  config.symbols.identity = dpa::abstraction::SymbolIdentity::mutual_coverage;
+  config.grounding.evidence_rows = 2;
+  config.precondition.reuse_growth = 0.25;
+  config.precondition.reuse_sigmoid = true;
+  config.precondition.keep_agreement = keep;
+  dpa::learn::PreconditionSvmConfig svm;
+  svm.resolve_conflicts = true;
+  return dpa::Abstraction(config, dpa::learn::PreconditionSvm(svm));
+}
+
+struct Prefix {
+  dpa::Index transitions = 0, initiation = 0;
+};
+
+// The data size after each cycle, from cycles.csv's transitions and initiation columns.
+std::vector<Prefix> read_cycles(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw dpa::Error("bench_abstraction --chain: cannot read " + file.string());
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> header;
+  for (std::stringstream ss(line); std::getline(ss, line, ',');) header.push_back(line);
+  const auto column = [&](const char* name) {
+    for (std::size_t k = 0; k < header.size(); ++k)
+      if (header[k] == name) return k;
+    throw dpa::Error(fmt::format("bench_abstraction --chain: {} has no column '{}'", file.string(), name));
+  };
+  const std::size_t t = column("transitions"), i = column("initiation");
+  std::vector<Prefix> out;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    for (std::stringstream ss(line); std::getline(ss, line, ',');) f.push_back(line);
+    if (f.size() != header.size()) throw dpa::Error(fmt::format("bench_abstraction --chain: a short row in {}", file.string()));
+    out.push_back({std::stoll(f[t]), std::stoll(f[i])});
+  }
+  return out;
+}
+
+dpa::csv::Dataset prefix_of(const dpa::csv::Dataset& d, Prefix p) {
+  const auto& t = d.transitions;
+  const auto& in = d.initiation;
+  dpa::csv::Dataset out{dpa::TransitionData(t.state_dim(), t.mask_tolerance()), dpa::InitiationData(in.state_dim())};
+  for (dpa::Index r = 0; r < p.transitions; ++r)
+    out.transitions.append(t.option(r), t.state(r), t.next_state(r), t.reward(r), t.episode(r), t.done(r), t.goal(r),
+                           t.next_options(r));
+  for (dpa::Index r = 0; r < p.initiation; ++r) out.initiation.append(in.state(r), in.option(r), in.feasible(r));
+  return out;
+}
+
+// One chain in a child process: its build seconds per cycle (and the kept and reused
+// preconditions) as lines on a pipe, its peak resident memory from wait4.
+struct ChainResult {
+  std::vector<std::string> lines;
+  long peak_kib = 0;
+  bool ok = false;
+};
+ChainResult run_chain(const dpa::csv::Dataset& data, const std::vector<Prefix>& cycles, bool incremental, int threads,
+                      double keep) {
+  int fd[2];
+  if (pipe(fd) != 0) throw dpa::Error("bench_abstraction --chain: pipe failed");
+  std::fflush(stdout);
+  const pid_t pid = fork();
+  if (pid < 0) throw dpa::Error("bench_abstraction --chain: fork failed");
+  if (pid == 0) {
+    close(fd[0]);
+    FILE* out = fdopen(fd[1], "w");
+    int code = 0;
+    try {
+      const auto abstraction = chain_abstraction(threads, keep);
+      std::optional<dpa::Abstraction::Model> previous;
+      for (std::size_t c = 0; c < cycles.size(); ++c) {
+        const auto d = prefix_of(data, cycles[c]);
+        dpa::Rng rng(c + 1);
+        auto model = abstraction.build(d.initiation, d.transitions, rng, incremental && previous ? &*previous : nullptr);
+        const auto& r = model.report();
+        std::fprintf(out, "%.3f %d %d %zu\n", r.seconds.total, r.preconditions_kept, r.preconditions_reused,
+                     model.actions().size());
+        std::fflush(out);
+        previous.reset();
+        previous.emplace(std::move(model));
+      }
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "bench_abstraction --chain: %s\n", e.what());
+      code = 1;
+    }
+    std::fclose(out);
+    _exit(code);
+  }
+  close(fd[1]);
+  ChainResult result;
+  FILE* in = fdopen(fd[0], "r");
+  char buf[256];
+  while (std::fgets(buf, sizeof buf, in)) result.lines.emplace_back(buf);
+  std::fclose(in);
+  int status = 0;
+  rusage usage{};
+  wait4(pid, &status, 0, &usage);
+  result.peak_kib = usage.ru_maxrss;
+  result.ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  return result;
+}
+
+int chain_main(const std::filesystem::path& dir, int threads, double keep) {
+  const auto data = dpa::csv::read_dataset(dir / "transitions.csv", dir / "initiation.csv");
+  const auto cycles = read_cycles(dir / "cycles.csv");
+  fmt::print("chain of {} builds on {} ({} threads, keep {}): from scratch, then incremental\n", cycles.size(),
+             dir.string(), threads, keep);
+  const auto scratch = run_chain(data, cycles, false, threads, keep);
+  const auto incremental = run_chain(data, cycles, true, threads, keep);
+  fmt::print("{:>5} {:>12} {:>11} | {:>9} {:>11} | {:>9} {:>6} {:>6} {:>11}\n", "cycle", "transitions", "initiation",
+             "scratch s", "actions", "incr. s", "kept", "reused", "actions");
+  double sum_s = 0, sum_i = 0;
+  for (std::size_t c = 0; c < cycles.size(); ++c) {
+    double ts = 0, ti = 0;
+    int ks = 0, rs = 0, ki = 0, ri = 0;
+    std::size_t as = 0, ai = 0;
+    if (c < scratch.lines.size()) std::sscanf(scratch.lines[c].c_str(), "%lf %d %d %zu", &ts, &ks, &rs, &as);
+    if (c < incremental.lines.size()) std::sscanf(incremental.lines[c].c_str(), "%lf %d %d %zu", &ti, &ki, &ri, &ai);
+    sum_s += ts, sum_i += ti;
+    fmt::print("{:>5} {:>12} {:>11} | {:>9.2f} {:>11} | {:>9.2f} {:>6} {:>6} {:>11}\n", c + 1, cycles[c].transitions,
+               cycles[c].initiation, ts, as, ti, ki, ri, ai);
+  }
+  fmt::print("total build seconds: from scratch {:.1f}, incremental {:.1f}\n", sum_s, sum_i);
+  fmt::print("peak resident memory: from scratch {:.0f} MiB, incremental {:.0f} MiB\n", scratch.peak_kib / 1024.0,
+             incremental.peak_kib / 1024.0);
+  return scratch.ok && incremental.ok ? 0 : 1;
+}
+
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  for (int k = 1; k < argc; ++k)
+    if (std::strcmp(argv[k], "--chain") == 0) {
+      if (k + 1 >= argc) {
+        std::fprintf(stderr, "bench_abstraction: --chain needs a folder\n");
+        return 2;
+      }
+      int threads = 2;
+      double keep = 0;
+      for (int j = 1; j + 1 < argc; ++j) {
+        if (std::strcmp(argv[j], "--threads") == 0) threads = std::atoi(argv[j + 1]);
+        if (std::strcmp(argv[j], "--keep") == 0) keep = std::atof(argv[j + 1]);
+      }
+      try {
+        return chain_main(argv[k + 1], threads, keep);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "bench_abstraction: %s\n", e.what());
+        return 1;
+      }
+    }
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

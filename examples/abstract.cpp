@@ -231,8 +231,8 @@ int run(int argc, char** argv) {
                  ps.tiny_attached);
     if (ps.effect_splits) fmt::print("partitioning: {} effect clusters cut by the split gap\n", ps.effect_splits);
     if (!previous.empty())
-      fmt::print("preconditions: {} of {} fitted with the previous build's settings\n", r.preconditions_reused,
-                 model.partitions().size());
+      fmt::print("preconditions: {} of {} kept from the previous build, {} fitted with its settings\n",
+                 r.preconditions_kept, model.partitions().size(), r.preconditions_reused);
     fmt::print("grounding: {} candidate symbols, {} pruned, {} conjunctions scored{}{}\n", r.grounding.candidates,
                r.grounding.pruned, r.grounding.scored,
                config.grounding.require_joint_support

@@ -34,6 +34,7 @@ struct ModelRules {
   double split_gap = 0;           // PartitionConfig::split_gap (0 = off, the reference)
   double reuse_settings = 0.25;   // PreconditionConfig::reuse_growth (0 = off: every build searches)
   bool reuse_sigmoid = true;      // PreconditionConfig::reuse_sigmoid
+  double keep_agreement = 0;      // PreconditionConfig::keep_agreement (0 = off: refit every build)
 
   static ModelRules reference() {
     return {.resolve_conflicts = false,
@@ -41,7 +42,8 @@ struct ModelRules {
             .mutual_symbols = false,
             .observed_grounding = false,
             .reuse_settings = 0,
-            .reuse_sigmoid = false};
+            .reuse_sigmoid = false,
+            .keep_agreement = 0};
   }
 
   // The library settings; the Abstraction's constructor refuses inconsistent ones (reuse_sigmoid
@@ -55,6 +57,7 @@ struct ModelRules {
     config.partition.split_gap = split_gap;
     config.precondition.reuse_growth = reuse_settings;
     config.precondition.reuse_sigmoid = reuse_sigmoid;
+    config.precondition.keep_agreement = keep_agreement;
     svm.resolve_conflicts = resolve_conflicts;
   }
 };
@@ -88,6 +91,10 @@ class RuleOptions {
           "fit a precondition with the previous build's variables and (C, gamma) while its data grew by at most "
           "this fraction since they were searched (0 = off, search every build)")
         ->check(CLI::NonNegativeNumber);
+    value("--keep-preconditions", rules.keep_agreement, ref.keep_agreement,
+          "keep the previous build's precondition unchanged where it labels at least this share of the new "
+          "positives and of the new negatives right (0 = off, refit every build)")
+        ->check(CLI::Range(0.0, 1.0));
     reuse_sigmoid_ = flag("--reuse-sigmoid", rules.reuse_sigmoid, ref.reuse_sigmoid,
                           "with --reuse-settings, keep the reused precondition's Platt sigmoid too (one SVM fit "
                           "instead of six); off when --reuse-settings is 0 unless given");

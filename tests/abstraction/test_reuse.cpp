@@ -160,3 +160,77 @@ TEST_CASE("reuse: off by default, and a previous model of other data is an error
   sigmoid_only.precondition.reuse_sigmoid = true;
   CHECK_THROWS_WITH(dpa::Abstraction(sigmoid_only), Catch::Contains("reuse_sigmoid needs reuse_growth"));
 }
+
+namespace {
+// One option on a line: starts at x (transitions to x + 0.01) and infeasible initiation rows at x.
+void add_start(dpa::TransitionData& t, double x) {
+  t.append(0, dpa::State::Constant(1, x), dpa::State::Constant(1, x + 0.01), 0.0);
+}
+void add_infeasible(dpa::InitiationData& d, double x) { d.append(dpa::State::Constant(1, x), 0, false); }
+}  // namespace
+
+TEST_CASE("reuse: a precondition is kept only where it labels the new data right", "[abstraction][reuse]") {
+  using dpa::abstraction::learn_precondition;
+  using Classifier = dpa::test::KnnClassifier;
+  dpa::abstraction::PreconditionConfig config;
+  config.keep_agreement = 0.99;
+  // The old data: ten starts in [0, 0.09], ten infeasible states in [0.8, 0.89].
+  dpa::TransitionData t(1);
+  dpa::InitiationData init(1);
+  for (int k = 0; k < 10; ++k) add_start(t, 0.01 * k), add_infeasible(init, 0.8 + 0.01 * k);
+  std::vector<Index> old_rows(10);
+  for (Index k = 0; k < 10; ++k) old_rows[static_cast<std::size_t>(k)] = k;
+  const std::vector<Partition> old_part{partition_of(0, old_rows)};
+  dpa::Rng rng(1);
+  const auto before = learn_precondition(t, init, old_part, 0, Classifier{}, config, rng);
+  REQUIRE_FALSE(before.kept());
+  REQUIRE(before.positives() == 10);
+
+  SECTION("new data where the old classifier already says so: kept as it is") {
+    for (int k = 0; k < 10; ++k) add_start(t, 0.1 + 0.01 * k), add_infeasible(init, 0.9 + 0.01 * k);
+    std::vector<Index> rows(20);
+    for (Index k = 0; k < 20; ++k) rows[static_cast<std::size_t>(k)] = k;
+    const std::vector<Partition> now{partition_of(0, rows)};
+    dpa::Rng r(2);
+    const auto after = learn_precondition(t, init, now, 0, Classifier{}, config, r, {&before, &old_part[0], 10, 10});
+    CHECK(after.kept());
+    CHECK(after.positives() == 10);  // the old fit's training set, not refitted on 20
+    CHECK(after.classifier()->X.cols() == before.classifier()->X.cols());
+    // Off: the same data is fitted again.
+    auto off = config;
+    off.keep_agreement = 0;
+    dpa::Rng r2(2);
+    const auto refit = learn_precondition(t, init, now, 0, Classifier{}, off, r2, {&before, &old_part[0], 10, 10});
+    CHECK_FALSE(refit.kept());
+    CHECK(refit.positives() == 20);
+  }
+  SECTION("new starts beside the infeasible ones, which the old classifier rejects: fitted again") {
+    for (int k = 0; k < 10; ++k) add_start(t, 0.7 + 0.005 * k);
+    std::vector<Index> rows(20);
+    for (Index k = 0; k < 20; ++k) rows[static_cast<std::size_t>(k)] = k;
+    const std::vector<Partition> now{partition_of(0, rows)};
+    dpa::Rng r(2);
+    const auto after = learn_precondition(t, init, now, 0, Classifier{}, config, r, {&before, &old_part[0], 10, 10});
+    CHECK_FALSE(after.kept());
+    CHECK(after.positives() == 20);
+    CHECK(after.probability(dpa::State::Constant(1, 0.72)) > 0.5);
+    CHECK(before.probability(dpa::State::Constant(1, 0.72)) < 0.5);
+  }
+  SECTION("rows that moved out of the partition count as new negatives") {
+    // The old partition's last five rows now belong to a sibling partition: the old classifier
+    // accepts them, so it disagrees with half of the negatives it has not seen.
+    const std::vector<Partition> now{partition_of(0, {0, 1, 2, 3, 4}), partition_of(0, {5, 6, 7, 8, 9})};
+    dpa::Rng r(2);
+    const auto after = learn_precondition(t, init, now, 0, Classifier{}, config, r, {&before, &old_part[0], 10, 10});
+    CHECK_FALSE(after.kept());
+  }
+}
+
+TEST_CASE("reuse: keep_agreement is checked", "[abstraction][reuse]") {
+  dpa::AbstractionConfig bad;
+  bad.precondition.keep_agreement = 1.5;
+  CHECK_THROWS_WITH(dpa::Abstraction(bad), Catch::Contains("keep_agreement 1.5"));
+  bad.precondition.keep_agreement = 0.9;
+  bad.precondition.keep_check_rows = 0;
+  CHECK_THROWS_WITH(dpa::Abstraction(bad), Catch::Contains("keep_check_rows 0"));
+}

@@ -69,6 +69,7 @@ struct BuildReport {
   std::vector<int> partitions_without_actions;  // indices into partitions()
   std::vector<int> partitions_with_beam;        // where the product exceeded the cap
   int preconditions_reused = 0;                 // fitted with the previous build's settings
+  int preconditions_kept = 0;                   // the previous build's, unchanged (keep_agreement)
   bool goal_found = false;
 };
 
@@ -84,6 +85,18 @@ inline std::uint64_t hash_transitions(const TransitionData& t, Index begin, Inde
       mix(std::bit_cast<std::uint64_t>(static_cast<double>(s(i, r))));
       mix(std::bit_cast<std::uint64_t>(static_cast<double>(n(i, r))));
     }
+  }
+  return h;
+}
+
+// The same for initiation rows [begin, end) (option, feasibility and state bits).
+inline std::uint64_t hash_initiation(const InitiationData& d, Index begin, Index end,
+                                     std::uint64_t h = 0xcbf29ce484222325ULL) {
+  auto mix = [&h](std::uint64_t v) { h = splitmix64(h ^ v); };
+  const PointsView s = d.states();
+  for (Index r = begin; r < end; ++r) {
+    mix(static_cast<std::uint64_t>(d.option(r)) * 2 + (d.feasible(r) ? 1 : 0));
+    for (Index i = 0; i < s.rows(); ++i) mix(std::bit_cast<std::uint64_t>(static_cast<double>(s(i, r))));
   }
   return h;
 }
@@ -121,8 +134,9 @@ public:
   const GroundedAction& action(std::size_t k) const { return actions_.at(k); }
   OptionId option_of(std::size_t action) const { return actions_.at(action).option; }
   const BuildReport& report() const { return report_; }
-  // The number of transitions the model was built on.
+  // The number of transitions and initiation rows the model was built on.
   Index transitions_seen() const { return transitions_seen_; }
+  Index initiation_seen() const { return initiation_seen_; }
 
   std::string symbol_name(int id) const {
     if (id < 0 || static_cast<std::size_t>(id) >= vocabulary_.size()) fail("SymbolicModel: no symbol {}", id);
@@ -222,8 +236,8 @@ private:
   }
 
   Index state_dim_ = 0;
-  Index transitions_seen_ = 0;
-  std::uint64_t transitions_hash_ = 0;
+  Index transitions_seen_ = 0, initiation_seen_ = 0;
+  std::uint64_t transitions_hash_ = 0, initiation_hash_ = 0;
   std::string domain_name_;
   std::vector<std::string> option_names_;
   std::vector<Partition> partitions_;
@@ -311,7 +325,8 @@ public:
   // Runs every stage. One draw from `rng` seeds per-task streams (stage, task index), so that the
   // model, and the PPDDL text, depend on the seed only, never on the thread count.
   // `previous`: the model built before on a prefix of this data (the loop's data only grows), whose
-  // precondition settings may be reused (PreconditionConfig::reuse_growth); ignored when that is 0.
+  // preconditions may be kept or their settings reused (PreconditionConfig::keep_agreement and
+  // reuse_growth); ignored when both are 0.
   Model build(const InitiationData& initiation, const TransitionData& transitions, Rng& rng,
               const Model* previous = nullptr) const {
     Stopwatch total;
@@ -326,16 +341,22 @@ public:
     Model m;
     m.state_dim_ = transitions.state_dim();
     m.transitions_seen_ = transitions.size();
-    if (config_.precondition.reuse_growth > 0 && previous) {
-      const Index before = previous->transitions_seen_;
+    m.initiation_seen_ = initiation.size();
+    if ((config_.precondition.reuse_growth > 0 || config_.precondition.keep_agreement > 0) && previous) {
+      const Index before = previous->transitions_seen_, init_before = previous->initiation_seen_;
       if (previous->state_dim_ != m.state_dim_ || before > transitions.size() ||
           hash_transitions(transitions, 0, before) != previous->transitions_hash_)
         fail("Abstraction::build: the previous model's {} transitions are not the first rows of these {}", before,
              transitions.size());
+      if (init_before > initiation.size() || hash_initiation(initiation, 0, init_before) != previous->initiation_hash_)
+        fail("Abstraction::build: the previous model's {} initiation rows are not the first rows of these {}",
+             init_before, initiation.size());
       m.transitions_hash_ = hash_transitions(transitions, before, transitions.size(), previous->transitions_hash_);
+      m.initiation_hash_ = hash_initiation(initiation, init_before, initiation.size(), previous->initiation_hash_);
     } else {
       previous = nullptr;
       m.transitions_hash_ = hash_transitions(transitions, 0, transitions.size());
+      m.initiation_hash_ = hash_initiation(initiation, 0, initiation.size());
     }
     m.domain_name_ = config_.domain_name;
     m.option_names_ = config_.option_names;
@@ -385,18 +406,22 @@ public:
         const auto k = static_cast<std::size_t>(i);
         const auto [first, last] = same_option[k];
         Rng r = task_rng(seed, Stage::precondition, static_cast<std::uint64_t>(i));
-        const Precondition<Classifier>* before = nullptr;
+        PreviousFit<Classifier> before;
         if (previous)
           if (auto j = continued_partition(m.partitions_[k], previous->partitions_, previous->transitions_seen_,
                                            config_.precondition.reuse_overlap))
-            before = &previous->preconditions_[*j];
+            before = {&previous->preconditions_[*j], &previous->partitions_[*j], previous->transitions_seen_,
+                      previous->initiation_seen_};
         with_context(m.partitions_[k], "precondition", [&] {
           m.preconditions_[k] = learn_precondition(
               transitions, initiation, std::span<const Partition>(m.partitions_).subspan(first, last - first), k - first,
               classifier_, config_.precondition, r, before);
         });
       });
-      for (const auto& p : m.preconditions_) report.preconditions_reused += p.reused_settings();
+      for (const auto& p : m.preconditions_) {
+        report.preconditions_reused += p.reused_settings() && !p.kept();
+        report.preconditions_kept += p.kept();
+      }
       report.seconds.precondition = w.seconds();
       if (config_.progress) config_.progress("precondition", report.seconds.precondition);
     }

@@ -44,6 +44,14 @@ struct PreconditionConfig {
   // sigmoid), so that a reused fit is one SMO solve on the current data instead of six. Off by
   // default: the decision values of the refitted SVM are calibrated by a sigmoid of older data.
   bool reuse_sigmoid = false;
+  // Incremental builds: a partition that continues one of the previous build's keeps that
+  // precondition unchanged (no fit) when the previous classifier already labels what it has not
+  // seen right, on at least this share of those positives and, separately, of those negatives. What
+  // it has not seen: the rows added since that build, and the rows that moved into or out of the
+  // partition. 0 = off (every precondition is fitted again); at most `keep_check_rows` of each class
+  // are checked, drawn from the partition's stream.
+  double keep_agreement = 0;
+  Index keep_check_rows = 2000;
 };
 
 inline void check_precondition_config(const PreconditionConfig& c) {
@@ -51,6 +59,10 @@ inline void check_precondition_config(const PreconditionConfig& c) {
     fail("PreconditionConfig: reuse_growth {} must be finite and >= 0", c.reuse_growth);
   if (!(c.reuse_overlap > 0 && c.reuse_overlap <= 1))
     fail("PreconditionConfig: reuse_overlap {} must be in (0, 1]", c.reuse_overlap);
+  if (!(c.keep_agreement >= 0 && c.keep_agreement <= 1))
+    fail("PreconditionConfig: keep_agreement {} must be in [0, 1]", c.keep_agreement);
+  if (c.keep_agreement > 0 && c.keep_check_rows < 1)
+    fail("PreconditionConfig: keep_check_rows {} must be >= 1 with keep_agreement", c.keep_check_rows);
   if (c.reuse_sigmoid && !(c.reuse_growth > 0))
     fail("PreconditionConfig: reuse_sigmoid needs reuse_growth > 0 (nothing is reused without it)");
 }
@@ -131,6 +143,9 @@ public:
   // Whether the classifier was fitted with a previous build's settings (no search), and the
   // candidate counts (positives, negatives before the cap) when its settings were last searched.
   bool reused_settings() const { return reused_; }
+  // Whether it is the previous build's precondition, kept unchanged (PreconditionConfig::keep_agreement).
+  bool kept() const { return kept_; }
+  void set_kept() { kept_ = true; }
   Index searched_positives() const { return searched_positives_; }
   Index searched_negatives() const { return searched_negatives_; }
   void set_search_origin(Index positives, Index negatives, bool reused) {
@@ -161,6 +176,7 @@ private:
   Index positives_ = 0, negatives_ = 0;
   Index searched_positives_ = 0, searched_negatives_ = 0;
   bool reused_ = false;
+  bool kept_ = false;
 };
 
 // The mask a fitted classifier reads: its features() when it has them, else every variable.
@@ -208,15 +224,47 @@ inline std::optional<std::size_t> continued_partition(const Partition& now, std:
   return best;
 }
 
+// What the previous build learned for the partition a new one continues (continued_partition), and
+// how much data that build had: the first `transitions` and `initiation` rows of the current data.
+template <typename Classifier>
+struct PreviousFit {
+  const Precondition<Classifier>* precondition = nullptr;
+  const Partition* partition = nullptr;
+  Index transitions = 0, initiation = 0;
+};
+
+namespace detail {
+
+// The share of `rows` (at most `cap` of them, drawn from rng) that `p` labels as `label`
+// (probability >= 0.5 for label 1); 1 when there are none.
+template <typename Classifier>
+double agreement(const Precondition<Classifier>& p, const std::vector<SampleSource>& rows, bool label, Index cap,
+                 Rng& rng) {
+  if (rows.empty()) return 1.0;
+  const auto pick = sample_without_replacement(static_cast<Index>(rows.size()), cap, rng);
+  Points X(rows[0].points->rows(), static_cast<Index>(pick.size()));
+  for (std::size_t c = 0; c < pick.size(); ++c) {
+    const auto& s = rows[static_cast<std::size_t>(pick[c])];
+    X.col(static_cast<Index>(c)) = s.points->col(s.column);
+  }
+  const Eigen::VectorXd prob = p.probabilities(X);
+  const Index right = label ? (prob.array() >= 0.5).count() : (prob.array() < 0.5).count();
+  return static_cast<double>(right) / static_cast<double>(pick.size());
+}
+
+}  // namespace detail
+
 // Learns the precondition of `partitions[which]`; `partitions` are all partitions of its option.
-// `previous`: the precondition of the partition it continues in the previous build (or null); its
-// settings are reused under PreconditionConfig::reuse_growth when the classifier ReusesSettings.
+// `previous`: what the previous build learned for the partition this one continues (or nothing);
+// kept under PreconditionConfig::keep_agreement, else its settings are reused under reuse_growth
+// when the classifier ReusesSettings.
 template <typename Classifier>
   requires ProbabilisticClassifier<Classifier>
 Precondition<Classifier> learn_precondition(const TransitionData& transitions, const InitiationData& initiation,
                                             std::span<const Partition> partitions, std::size_t which,
                                             const Classifier& prototype, const PreconditionConfig& config, Rng& rng,
-                                            const Precondition<Classifier>* previous = nullptr) {
+                                            const PreviousFit<Classifier>& previous_fit = {}) {
+  const Precondition<Classifier>* previous = previous_fit.precondition;
   if (which >= partitions.size()) fail("learn_precondition: partition {} of {}", which, partitions.size());
   const Partition& part = partitions[which];
   if (initiation.state_dim() != transitions.state_dim())
@@ -237,6 +285,29 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
     }
   const auto np = static_cast<Index>(pos.size()), nn = static_cast<Index>(neg.size());
   if (neg.empty()) return Precondition<Classifier>::always(np);
+  if (config.keep_agreement > 0 && previous && previous->classifier() && previous_fit.partition) {
+    // What the previous classifier has not seen: rows moved in or new (positives); new infeasible
+    // starts, and rows new to or moved out of the partition into its siblings (negatives).
+    const auto before = previous_fit.partition->rows();
+    const auto was_here = [&](Index r) { return std::binary_search(before.begin(), before.end(), r); };
+    std::vector<SampleSource> unseen_pos, unseen_neg;
+    for (Index r : part.rows())
+      if (!was_here(r)) unseen_pos.push_back({&starts, r});
+    for (Index r : initiation.rows_of(part.option))
+      if (r >= previous_fit.initiation && !initiation.feasible(r)) unseen_neg.push_back({&init_states, r});
+    if (config.augment_negatives)
+      for (const auto& other : partitions)
+        if (&other != &part)
+          for (Index r : other.rows())
+            if (r >= previous_fit.transitions || was_here(r)) unseen_neg.push_back({&starts, r});
+    const double need = config.keep_agreement;
+    if (detail::agreement(*previous, unseen_pos, true, config.keep_check_rows, rng) >= need &&
+        detail::agreement(*previous, unseen_neg, false, config.keep_check_rows, rng) >= need) {
+      Precondition<Classifier> kept = *previous;
+      kept.set_kept();
+      return kept;
+    }
+  }
   TrainingSet t = make_training_set(pos, neg, config, rng);
   Classifier c = prototype;
   bool reused = false;
