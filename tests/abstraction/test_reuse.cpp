@@ -145,6 +145,10 @@ TEST_CASE("reuse: off by default, and a previous model of other data is an error
   dpa::Rng c(6);
   CHECK_THROWS_WITH(with_growth(0.25).build(other.id, other.td, c, &before),
                     Catch::Contains("not the first rows") && Catch::Contains(std::to_string(small.td.size())));
+  // Nor is the same transitions with other initiation rows.
+  dpa::Rng e(6);
+  CHECK_THROWS_WITH(with_growth(0.25).build(other.id, large.td, e, &before),
+                    Catch::Contains("initiation rows are not the first rows"));
   // Less data than the previous model's is not a continuation either.
   const Data fewer = corridor(50);
   dpa::Rng d(6);

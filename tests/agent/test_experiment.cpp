@@ -262,6 +262,43 @@ TEST_CASE("Shards merged give the whole grid's results", "[experiment]") {
   CHECK_FALSE(fs::exists(out.path / "results.csv"));
 }
 
+TEST_CASE("Shards of another slicing are refused, not computed again beside them", "[experiment]") {
+  const Grid g = small_grid();
+  TempDir whole("slicing_whole"), thirds("slicing_thirds");
+  run_grid(g, FakeTrial{}, {.out = whole.path, .threads = 1});
+  CHECK_THROWS_WITH(run_grid(g, FakeTrial{}, {.out = whole.path, .shard = {1, 2}, .threads = 1}),
+                    Catch::Contains("holds results.csv") && Catch::Contains("a run without --shard") &&
+                        Catch::Contains("this is shard 1/2"));
+  CHECK_FALSE(fs::exists(whole.path / "results-1-of-2.csv"));
+  run_grid(g, FakeTrial{}, {.out = thirds.path, .shard = {1, 3}, .threads = 1});
+  run_grid(g, FakeTrial{}, {.out = thirds.path, .shard = {2, 3}, .threads = 1});  // same n: one folder
+  CHECK_THROWS_WITH(run_grid(g, FakeTrial{}, {.out = thirds.path, .shard = {2, 4}, .threads = 1}),
+                    Catch::Contains("-of-3.csv, the results of shard") && Catch::Contains("this is shard 2/4"));
+  CHECK_THROWS_WITH(run_grid(g, FakeTrial{}, {.out = thirds.path, .threads = 1}),
+                    Catch::Contains("the results of shard") && Catch::Contains("this is a run without --shard"));
+}
+
+TEST_CASE("Merging two runs of one shard ignores their wall times, nothing else", "[experiment]") {
+  Grid g = small_grid();
+  g.columns = {"success", "time_total"};
+  TempDir a("times_a"), b("times_b"), c("times_c"), out("times_out"), refused("times_refused");
+  const auto header = std::string("domain,strategy,trial,seed,cycle,success,time_total\n");
+  const auto seed = std::to_string(g.seed_of("d1", "AB", 0));
+  for (const auto* dir : {&a, &b, &c}) {
+    fs::create_directories(dir->path);
+    dpa::agent::detail::write_atomically(dir->path / "grid.txt", g.describe());
+  }
+  dpa::agent::detail::write_atomically(a.path / "results.csv", header + "d1,AB,0," + seed + ",0,1,12.5\n");
+  dpa::agent::detail::write_atomically(b.path / "results.csv", header + "d1,AB,0," + seed + ",0,1,13.25\n");
+  dpa::agent::detail::write_atomically(c.path / "results.csv", header + "d1,AB,0," + seed + ",0,0,12.5\n");
+  const auto m = merge_results({a.path, b.path}, out.path);
+  CHECK(m.rows == 1);
+  CHECK(read(out.path / "results.csv").find(",12.5\n") != std::string::npos);  // the first run's time
+  CHECK_THROWS_WITH(merge_results({a.path, c.path}, refused.path),
+                    Catch::Contains("two different rows") && Catch::Contains("column success: 1 and 0"));
+  CHECK_FALSE(fs::exists(refused.path / "results.csv"));
+}
+
 TEST_CASE("A failing trial stops the grid with the run named and keeps the rows written", "[experiment]") {
   TempDir dir("failing");
   CHECK_THROWS_WITH(run_grid(small_grid(), FakeTrial{.fail_in_domain = "d2"}, {.out = dir.path, .threads = 1}),

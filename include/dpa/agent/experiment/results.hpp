@@ -136,9 +136,14 @@ public:
     if (values.size() != grid_.columns.size())
       fail("{}: {} metric values, the grid has {} columns", source, values.size(), grid_.columns.size());
     auto [it, fresh] = rows_.try_emplace(key, values);
-    if (!fresh && it->second != values)
-      fail("{}: two different rows for domain {} strategy {} trial {} cycle {}", source, grid_.domains[key.domain],
-           grid_.strategies[key.strategy], key.trial, key.cycle);
+    if (fresh) return;
+    // The same cycle twice (two runs of one shard, a resumed run): it must agree in everything but
+    // the wall times (columns time_*), which no two runs share; the first row's times are kept.
+    for (std::size_t c = 0; c < values.size(); ++c)
+      if (!grid_.columns[c].starts_with("time_") && it->second[c] != values[c])
+        fail("{}: two different rows for domain {} strategy {} trial {} cycle {} (column {}: {} and {})", source,
+             grid_.domains[key.domain], grid_.strategies[key.strategy], key.trial, key.cycle, grid_.columns[c],
+             it->second[c], values[c]);
   }
 
   bool contains(const Key& key) const { return rows_.count(key) != 0; }

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <csignal>
+#include <cstdio>
 #include <signal.h>  // sigaction (POSIX)
 #include <exception>
 #include <filesystem>
@@ -152,6 +153,21 @@ RunnerSummary run_grid(const Grid& grid, Trial&& trial, const RunnerConfig& conf
     detail::write_atomically(sidecar, grid.describe());
   }
 
+  // Results of another slicing (a whole run beside shards, or shards of another count) would not be
+  // resumed from but computed again beside them: refuse. Shards k/n of one n may share a folder.
+  for (const auto& entry : fs::directory_iterator(config.out)) {
+    const auto name = entry.path().filename().string();
+    int k = 0, n = 0;
+    char tail = 0;
+    const bool shard_file = std::sscanf(name.c_str(), "results-%d-of-%d.cs%c", &k, &n, &tail) == 3 && tail == 'v';
+    const bool other = name == "results.csv" ? !config.shard.whole() : shard_file && n != config.shard.count;
+    if (other)
+      fail("{}: holds {}, the results of {}, and this is {}; run each slicing in a folder of its own and join them "
+           "with merge",
+           config.out.string(), name, shard_file ? fmt::format("shard {}/{}", k, n) : std::string("a run without --shard"),
+           config.shard.whole() ? std::string("a run without --shard")
+                                : fmt::format("shard {}/{}", config.shard.index, config.shard.count));
+  }
   Results results(grid);
   if (fs::exists(results_path)) results.parse_csv(detail::read_text(results_path), results_path.string());
 
