@@ -34,7 +34,7 @@ struct ModelRules {
   double split_gap = 0;           // PartitionConfig::split_gap (0 = off, the reference)
   double reuse_settings = 0.25;   // PreconditionConfig::reuse_growth (0 = off: every build searches)
   bool reuse_sigmoid = true;      // PreconditionConfig::reuse_sigmoid
-  double keep_agreement = 0;      // PreconditionConfig::keep_agreement (0 = off: refit every build)
+  double keep_agreement = 0.99;   // PreconditionConfig::keep_agreement (0 = off: refit every build)
 
   static ModelRules reference() {
     return {.resolve_conflicts = false,

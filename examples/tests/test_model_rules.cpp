@@ -41,6 +41,7 @@ TEST_CASE("model rules: the programs' defaults are the recommended rules", "[exa
   CHECK(p.rules.require_support);
   CHECK(p.rules.reuse_settings == 0.25);
   CHECK(p.rules.reuse_sigmoid);
+  CHECK(p.rules.keep_agreement == 0.99);
   CHECK(p.rules.split_gap == 0);
   CHECK(p.rules.mutual_symbols);
   CHECK(p.rules.observed_grounding);
@@ -54,6 +55,7 @@ TEST_CASE("model rules: the programs' defaults are the recommended rules", "[exa
   CHECK(config.grounding.require_support);
   CHECK(config.precondition.reuse_growth == 0.25);
   CHECK(config.precondition.reuse_sigmoid);
+  CHECK(config.precondition.keep_agreement == 0.99);
   CHECK(config.symbols.identity == dpa::abstraction::SymbolIdentity::mutual_coverage);
   CHECK(config.grounding.evidence_rows == 2);
 }
@@ -64,6 +66,7 @@ TEST_CASE("model rules: --reference-rules turns off every rule not given, in any
   CHECK_FALSE(ref.rules.require_support);
   CHECK(ref.rules.reuse_settings == 0);
   CHECK_FALSE(ref.rules.reuse_sigmoid);
+  CHECK(ref.rules.keep_agreement == 0);
   CHECK_FALSE(ref.rules.mutual_symbols);
   CHECK_FALSE(ref.rules.observed_grounding);
   CHECK_FALSE(ref.narrow_goal);
@@ -76,6 +79,7 @@ TEST_CASE("model rules: --reference-rules turns off every rule not given, in any
   CHECK(ref.rules.require_support == library.grounding.require_support);
   CHECK(ref.rules.reuse_settings == library.precondition.reuse_growth);
   CHECK(ref.rules.reuse_sigmoid == library.precondition.reuse_sigmoid);
+  CHECK(ref.rules.keep_agreement == library.precondition.keep_agreement);
   CHECK(library.symbols.identity == dpa::abstraction::SymbolIdentity::mean_and_range);
   CHECK(library.grounding.evidence_rows == 0);
 
