@@ -1,6 +1,6 @@
-// Effect learning (skills-to-symbols §5): per partition outcome, a density estimator over the
-// outcome's mask variables of the next states (every other variable is unchanged: frame axiom), its
-// empirical probability, and its reward as the empirical mean over its rows (§13.10).
+// Effect learning: per partition outcome, a density estimator over the outcome's mask variables of
+// the next states (every other variable is unchanged: frame axiom), its empirical probability, and
+// its reward as the empirical mean over its rows.
 #pragma once
 
 #include <numeric>

@@ -1,6 +1,6 @@
-// Factors (skills-to-symbols §6): groups of state variables that every operator outcome changes
-// together or not at all. Symbols live on exactly one factor, and every outcome mask is a union
-// of whole factors by construction (checked).
+// Factors: groups of state variables that every operator outcome changes together or not at all.
+// Symbols live on exactly one factor, and every outcome mask is a union of whole factors by
+// construction (checked).
 #pragma once
 
 #include <algorithm>

@@ -1,8 +1,8 @@
-// Goal symbols (skills-to-symbols §9, with §13.5 and §13.12): a classifier separates goal-flagged
-// next states from all others, and the best-scoring conjunction of symbols on its factors becomes
-// the goal, but only above a minimum score; otherwise the result says "no goal". Then goal
-// completion (ours): factors that every goal state has changed from the start in the same way join
-// the goal (see GoalConfig::complete_min_positives).
+// Goal symbols: a classifier separates goal-flagged next states from all others, and the
+// best-scoring conjunction of symbols on its factors becomes the goal, but only above a minimum
+// score; otherwise the result says "no goal". Then goal completion (ours): factors that every goal
+// state has changed from the start in the same way join the goal (see
+// GoalConfig::complete_min_positives).
 #pragma once
 
 #include <algorithm>
@@ -25,17 +25,16 @@ namespace dpa::abstraction {
 
 struct GoalConfig {
   bool enabled = true;
-  double min_score = 0.1;  // the best conjunction must score at least this to be used (§13.12)
-  // Sample cap for the goal classifier; every positive is kept when they are the minority (§13.5).
+  double min_score = 0.1;  // the best conjunction must score at least this to be used
+  // Sample cap for the goal classifier; every positive is kept when they are the minority.
   PreconditionConfig sampling{};
   // Goal completion, from this many goal-flagged states on (0 = off, the paper's goal). The
   // classifier's variable selection keeps a minimal set that separates the goal states seen so far,
-  // and of redundant variables it keeps one: in domain 3, once six escapes were seen, "at the top
-  // with the key used" separated them from every other state, the goal left out the treasure, and
-  // the planned escapes left it behind. So each factor outside the conjunction on which no goal
-  // state holds the start symbol and some symbol holds in all of them adds that symbol (of several,
-  // the one with the highest mean log density there). Too few goal states make every factor look
-  // constant (the exit's x, a lever's angle), hence the minimum.
+  // and of redundant variables it keeps one, so the goal can leave out a change every goal state
+  // shares and plans then reach it without that change. So each factor outside the conjunction on
+  // which no goal state holds the start symbol and some symbol holds in all of them adds that symbol
+  // (of several, the one with the highest mean log density there). Too few goal states make every
+  // factor look constant, hence the minimum.
   int complete_min_positives = 3;
 };
 

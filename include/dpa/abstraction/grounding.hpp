@@ -1,13 +1,13 @@
-// Bounded search for the symbol conjunctions a classifier accepts (skills-to-symbols §8.1, with the
-// bounds of §13.9): used to ground operator preconditions and to find goal symbols. Candidates per
-// factor are pruned first, the remaining Cartesian product is scored in batched classifier calls,
-// and a beam search over factors replaces the product when it exceeds a cap.
+// Bounded search for the symbol conjunctions a classifier accepts: used to ground operator
+// preconditions and to find goal symbols. Candidates per factor are pruned first, the remaining
+// Cartesian product is scored in batched classifier calls, and a beam search over factors replaces
+// the product when it exceeds a cap.
 //
 // The bound: at most F * C pruning evaluations of `prune_context` points (F factors, C candidates
 // per factor), then either the full product (<= max_combinations conjunctions) or, above the cap,
 // F rounds of at most beam_width * C partial conjunctions each; every conjunction costs `samples`
 // classifier evaluations. Like the reference (and JAIR), samples of different factors are combined
-// as if independent (§13.14).
+// as if independent.
 #pragma once
 
 #include <algorithm>
@@ -29,26 +29,21 @@ struct GroundingConfig {
   double low_threshold = 0.1;    // a conjunction scoring above this becomes an action
   double high_threshold = 0.95;  // below this, the action gets a failure outcome of 1 - score
   // A candidate symbol is dropped when no pairing of its samples with the partition's own positive
-  // start states (on the other factors) scores at least this (low_threshold / 2, §13.9b).
+  // start states (on the other factors) scores at least this (low_threshold / 2).
   double prune_threshold = 0.05;
   Index prune_context = 256;      // positive start states used for pruning and as filler
   // Support: a candidate symbol is also dropped when it holds in none of the context states (the
   // partition's own start states; for a goal, the states the goal classifier accepts), unless no
-  // symbol of its factor holds in any of them. An SVM extrapolates smoothly past its data: with no
-  // negatives beside a ladder's start states, (go_up) scored 0.88 from a stop 0.06 left of every
-  // start it was learned from, and plans climbed from there and failed. Off by default, as in the
-  // reference, which trusts the classifier everywhere: switching it on changes every trajectory of
-  // the loop, and the published grid was run without it (on the reference Treasure Game data it
-  // keeps 79 of 326 actions, and the task plan is the same).
+  // symbol of its factor holds in any of them. An SVM extrapolates smoothly past its data, so with no
+  // negatives nearby it can accept starts well away from every one it was learned from, and plans
+  // then start options where they do not work. Off by default: the reference trusts the classifier
+  // everywhere.
   bool require_support = false;
   // Joint support (needs require_support): a conjunction is kept only when one context state
   // satisfies all its symbols together, on the factors that have support. Per-symbol support lets
-  // a precondition pair symbols that each hold in some start state but never in the same one: on
-  // domain 3, (go_right,go_up) learned from starts at x = 0.2 and 0.3 on the floor at y = 0.54 and
-  // at x = 0.09 on the floor at y = 0.31 was grounded on "x = 0.09 and y = 0.54", where the world's
-  // option stops at the ladder at x = 0.2 instead, and every open-loop run of the task plan failed
-  // there. Off by default (the reference trusts the classifier's product of symbols); on domain 3
-  // it gained nothing (examples/results/joint-support-domain3/).
+  // a precondition pair symbols that each hold in some start state but never in the same one, a
+  // combination the option may never have started from. Off by default: the reference trusts the
+  // classifier's product of symbols.
   bool require_joint_support = false;
   Index max_combinations = 4096;  // above this product, beam search over factors
   Index beam_width = 64;
@@ -60,8 +55,8 @@ struct GroundingConfig {
   // executions there that followed this partition, and ends in the symbols those executions were
   // observed to end in; the conjunctions the partition's own executions started in are actions too.
   // The classifier's score independently combines symbols whose samples it never saw together and
-  // Platt's sigmoid rarely says 1 inside a region, so deterministic moves came out with failure
-  // outcomes of 0.2-0.9. 0 = off (the reference).
+  // Platt's sigmoid rarely says 1 inside a region, so deterministic moves get large spurious failure
+  // outcomes. 0 = off (the reference).
   Index evidence_rows = 0;
 };
 

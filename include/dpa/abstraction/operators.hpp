@@ -1,7 +1,7 @@
-// Operator grounding (skills-to-symbols §8): each partition becomes one PPDDL action per accepted
-// conjunction of precondition symbols, with a failure outcome when the conjunction scores below the
-// high threshold, and per outcome its add symbols, the deletes that keep one symbol true per
-// factor (§13.13), and its mean reward.
+// Operator grounding: each partition becomes one PPDDL action per accepted conjunction of
+// precondition symbols, with a failure outcome when the conjunction scores below the high
+// threshold, and per outcome its add symbols, the deletes that keep one symbol true per factor,
+// and its mean reward.
 #pragma once
 
 #include <algorithm>

@@ -1,8 +1,8 @@
-// Partitioning (skills-to-symbols §3): split each option's transitions into partitions that share
-// one precondition, each with one or more probabilistic outcomes (mask + rows). Rows are grouped by
-// mask, clustered on their masked next states, split where start sets partly overlap and merged
-// where they overlap. Two Clusterer policies do the clustering: one for the effects, one for the
-// start-set tests (the reference uses one DBSCAN for both; see start_set_eps in abstraction.hpp).
+// Partitioning: split each option's transitions into partitions that share one precondition, each
+// with one or more probabilistic outcomes (mask + rows). Rows are grouped by mask, clustered on
+// their masked next states, split where start sets partly overlap and merged where they overlap.
+// Two Clusterer policies do the clustering: one for the effects, one for the start-set tests (the
+// reference uses one DBSCAN for both; see start_set_eps in abstraction.hpp).
 #pragma once
 
 #include <algorithm>
@@ -24,19 +24,17 @@ namespace dpa::abstraction {
 
 struct PartitionConfig {
   // Pieces with fewer rows than this (the clusterer's min_samples; DBSCAN's 5) cannot form a
-  // start-state cluster of their own, so the reference's overlap test merges them with anything
-  // (§13.3). They are attached to the nearest partition instead, or kept alone.
+  // start-state cluster of their own, so the reference's overlap test merges them with anything.
+  // They are attached to the nearest partition instead, or kept alone.
   Index min_cluster_size = 5;
   // An effect-clustering noise row joins the cluster of its nearest clustered row when that row is
   // this close in the masked next-state space (DBSCAN's eps: it is then a border point in all but
-  // name). The spec suggests 2 * eps, but places a learned model must keep apart can be closer than
-  // that: in the Treasure Game the top of the home ladder and the floor below it are 0.077 apart in
-  // y, and four climbs that ended at the top, attached to the 38 that ended on the floor, taught
-  // the model that every climb reaches the top.
+  // name). Not wider (such as 2 * eps): outcomes a learned model must keep apart can lie closer than
+  // that, and a rare outcome attached to a common one is lost.
   Scalar noise_attach_radius = 0.05;
   // Noise rows farther than that from every cluster: grouped among themselves (rows within
   // noise_attach_radius of each other, transitively) into clusters of their own, so a rare outcome
-  // stays an outcome; false drops and counts them instead (§13.2).
+  // stays an outcome; false drops and counts them instead.
   bool group_far_noise = true;
   // A tiny piece joins the partition holding the nearest start state within this distance.
   Scalar tiny_attach_radius = 0.1;
@@ -47,11 +45,8 @@ struct PartitionConfig {
   // When > 0, an effect cluster is cut where the rows of its start-state clusters (the start-set
   // clusterer's) end in ranges more than this far apart in some changed variable: DBSCAN chains stop
   // positions a few pixels apart into one outcome, and where each start region stops at its own
-  // place the one outcome's symbol covers them all (0 = off, the reference). In a domain-5 run (seed
-  // 6406219611078284949, cycle 7) go_right stopped at x = 0.619-0.624 on two floors, 0.626-0.631 on
-  // the top one and 0.644-0.649 on the bottom one, at the gold: one cluster and one partition, whose
-  // symbol, taken for an existing one at 0.621, held nowhere near the gold. 0.01 is about two moves
-  // of the game (2-4 px of 672). Off by default: the committed grids were measured without it.
+  // place the one outcome's symbol covers them all (0 = off, the reference). 0.01 is about two moves
+  // of the Treasure Game (2-4 px of 672). Off by default: the reference has no such rule.
   Scalar split_gap = 0;
 };
 
@@ -171,7 +166,8 @@ inline bool mixed(const std::vector<char>& flags) {
   return any && !all;
 }
 
-// SHARED(e, c) of §3.3: which rows of e and of c fall into start-state clusters the other also has.
+// SHARED(e, c), the reference's start-set overlap test: which rows of e and of c fall into
+// start-state clusters the other also has.
 template <typename C>
 void shared_rows(const C& clusterer, const PointsView& states, const std::vector<Index>& e, const std::vector<Index>& c,
                  OptionId option, std::vector<char>& es, std::vector<char>& cs) {
@@ -411,7 +407,7 @@ std::vector<Partition> partition_option(const TransitionData& data, OptionId opt
     }
   }
 
-  // Merge: union-find over every pair of pieces that can form a cluster of their own (§3.4).
+  // Merge: union-find over every pair of pieces that can form a cluster of their own.
   const std::size_t n = pieces.size();
   std::vector<int> own(n);
   std::vector<char> tiny(n);

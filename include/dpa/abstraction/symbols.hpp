@@ -1,7 +1,7 @@
-// Symbols (skills-to-symbols §7): a symbol is a density estimator over exactly one factor with a
-// stable integer id. The vocabulary holds start symbols (the reset states projected onto each
-// factor) and effect symbols (each outcome's density projected onto each factor it changes),
-// de-duplicated by comparing per-dimension mean vectors and sample ranges (§13.7).
+// Symbols: a symbol is a density estimator over exactly one factor with a stable integer id. The
+// vocabulary holds start symbols (the reset states projected onto each factor) and effect symbols
+// (each outcome's density projected onto each factor it changes), de-duplicated by comparing
+// per-dimension mean vectors and sample ranges (as the reference does).
 #pragma once
 
 #include <cmath>
@@ -23,15 +23,14 @@ namespace dpa::abstraction {
 
 // How a candidate symbol is recognised as one already in the vocabulary.
 enum class SymbolIdentity {
-  // The reference's test with per-dimension mean vectors (§13.7): means within mean_gap and sample
-  // ranges meeting in every variable; the symbol added first stands for both.
+  // The reference's test with per-dimension mean vectors: means within mean_gap and sample ranges
+  // meeting in every variable; the symbol added first stands for both.
   mean_and_range,
   // Each holds on at least `coverage` of the other's samples; the one fitted from more rows stands
   // for both. Scale-free, and symmetric: near-copies of one place merge, two places side by side do
-  // not. The reference's mean gap (0.1) is several cells of the Treasure Game and its bandwidths pin
-  // at the grid's 0.001, so a narrow first symbol swallowed every later candidate whose range it met
-  // and no symbol held where the candidate reached beyond it: on a domain-3 model, a third of the
-  // next cycle's start states had no symbol on some factor, and no action could start there.
+  // not. Under mean_and_range, with a mean gap wider than the symbols themselves, a narrow first
+  // symbol swallows every later candidate whose range it meets, and no symbol then holds where the
+  // candidate reached beyond it, so no action can start there.
   mutual_coverage,
 };
 

@@ -28,12 +28,9 @@ enum class SymbolScope { classifier_factors, all_factors };
 
 struct StateToSymbolsConfig {
   // Positives = visited states within epsilon (Euclidean, on the normalised states) of the target.
-  // 0.05, chosen by experiment (domain 3 after four action-babbling cycles, 1,706 visited states,
-  // 30 goal-babbling targets, PreconditionSvm): the share of targets whose every goal symbol holds
-  // in the target was 15/30 at 0.03, 20/30 at 0.05, 14/30 at 0.1 and 11/30 at 0.2 (with
-  // min_positives = 20; plans were found for 27-30/30 throughout). A wider ball scores higher
-  // (the classifier's task gets easier) but mixes places: the floors of a map are only ~0.08 apart
-  // in y, so 0.1 already reaches the floor above or below. The spec's 0.1 is therefore not used.
+  // A wider ball scores higher (the classifier's task gets easier) but mixes neighbouring places, so
+  // its goal symbols often fail to hold in the target itself: 0.05 stays within one floor of a
+  // Treasure Game map (floors are ~0.08 apart in y), where 0.1 already reaches the next one.
   double epsilon = 0.05;
   // Grow epsilon by `growth` until this many positives (a rarely visited target), up to max_epsilon.
   Index min_positives = 20;
@@ -50,11 +47,11 @@ struct StateToSymbolsConfig {
   // them free). Off = the paper's procedure to the letter: such a target gets no goal.
   bool drop_unmatched_factors = true;
   // Candidates only among the symbols the model can make true from its start (producible_symbols:
-  // the delete-free relaxation, so no reachable symbol is ever left out). Off = every symbol of the vocabulary, the
-  // paper's procedure. A symbol learned from a partition too rare to have an action (one toggle of
-  // a lever in the data: 1 start state against 9,999 negatives, no precondition scores) is no target
-  // a plan can reach; with it in the conjunction every attempt of a cycle can fail, and distance
-  // babbling, whose retries keep choosing the same far states, then explores by random walk alone.
+  // the delete-free relaxation, so no reachable symbol is ever left out). Off = every symbol of the
+  // vocabulary, the paper's procedure. A symbol learned from a partition too rare to have an action
+  // (seen once in the data, so no precondition scores) is no target a plan can reach; with it in the
+  // conjunction every attempt of a cycle can fail, and distance babbling, whose retries keep choosing
+  // the same far states, then explores by random walk alone.
   bool producible_only = false;
   // Bounds of the conjunction search: the same pruning, product cap and beam as operator grounding.
   // m, the samples per candidate, is the symbols' own fixed sample count (SymbolConfig::samples,
@@ -106,8 +103,7 @@ inline Points visited_states(const TransitionData& t) {
 // conjunction leaves free (SymbolicModel::symbols_of) and rules out the most of them; stops when
 // none rules out any. A state seen once is translated through a ball of visited states around it
 // that grows until it holds enough of them, and for a goal reached once that ball can take in the
-// whole way there: in a domain-1 trial it held every state with the gold in the bag, the goal
-// became "gold in the bag", and the plans ended where the gold was picked up. The goal flags the
+// whole way there, so the translated goal holds long before the goal itself. The goal flags the
 // environment recorded say which of those states were not goals. Returns the symbols in factor order.
 template <typename Model, typename Derived>
 std::vector<int> exclude_non_goals(std::vector<int> symbols, const Eigen::MatrixBase<Derived>& goal, const Model& model,
@@ -145,11 +141,9 @@ std::vector<int> exclude_non_goals(std::vector<int> symbols, const Eigen::Matrix
 // One flag per symbol id: the symbols the model can make true from its start symbols, ignoring
 // deletes: the start symbols, then every symbol that a (non-failure) outcome adds of an action whose
 // precondition symbols are all flagged, until nothing changes. This over-approximates reachability,
-// so it never drops a symbol a plan could reach. Every symbol some action adds is not enough: on a
-// domain-5 model (distance babbling, seed 1375471024967358535, cycle 4; 2,732 actions) 38 of the 41
-// symbols are start symbols or added by some action, only 33 are reachable (here the relaxation is
-// exact); choosing among the 38, all 21 targets of that cycle had no plan; among the 33 the cycle has
-// a 10-option ω^EX.
+// so it never drops a symbol a plan could reach. Every symbol some action adds is not enough: an
+// action whose precondition can never hold adds symbols no plan reaches, and a target among them has
+// no plan.
 template <typename Model>
 std::vector<char> producible_symbols(const Model& model) {
   std::vector<char> out(model.symbol_count(), 0);

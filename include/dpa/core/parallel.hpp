@@ -4,10 +4,8 @@
 // Why the cap: a learner's own loops (a grid search, a feature search) open an OpenMP team of
 // omp_get_max_threads() threads wherever they are called from. Inside an abstraction asked for one
 // thread, or in one of several trials running at once, that oversubscribes the cores, and idle team
-// members spin at the loop's end (measured on a domain-5 build with config.threads = 1 on a loaded
-// 2-core machine: 114 s of CPU and 117 s of wall time with the default team against 64 s and 78 s
-// with one thread). OpenMP keeps the team size per thread, so a cap set in one trial's thread leaves
-// the others alone.
+// members spin at the loop's end, costing CPU and wall time. OpenMP keeps the team size per thread,
+// so a cap set in one trial's thread leaves the others alone.
 #pragma once
 
 #include <algorithm>
@@ -23,9 +21,9 @@
 namespace dpa {
 
 // Runs body(i) for i in [0, n) on `threads` OpenMP threads (0: omp_get_max_threads(), the OpenMP
-// default or the calling thread's ThreadLimit). Tasks must be independent and write only their own slot. An exception in any
-// task is rethrown after the loop, the lowest task index first, so that the message does not depend
-// on the schedule either.
+// default or the calling thread's ThreadLimit). Tasks must be independent and write only their own
+// slot. An exception in any task is rethrown after the loop, the lowest task index first, so that
+// the message does not depend on the schedule either.
 template <typename Body>
 void parallel_for(Index n, int threads, Body&& body) {
   std::vector<std::exception_ptr> errors(static_cast<std::size_t>(std::max<Index>(n, 0)));

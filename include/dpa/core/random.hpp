@@ -46,10 +46,9 @@ inline double standard_normal(Rng& rng) {
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
 }
 
-// The draws of the options, agent and Treasure Game layers. Those layers called <random>'s
-// distributions until now, so these follow the algorithms libstdc++ uses for them with a 64-bit
-// generator (GCC 11 and later): every result recorded so far is reproduced, and the same seed now
-// gives the same run on other standard libraries too.
+// The draws of the options, agent and Treasure Game layers. They follow the algorithms libstdc++
+// (GCC 11 and later) uses for <random>'s distributions with a 64-bit generator, so a seed gives the
+// draws libstdc++ would give, on every standard library.
 
 namespace detail {
 // The 128-bit product of two 64-bit words as (high, low), without a compiler's __int128.

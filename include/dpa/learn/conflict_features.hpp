@@ -1,10 +1,9 @@
 // Label conflicts: variables that the cross-validated selection misses because they matter only in a
 // small region. The selection scores a variable by what it adds to the whole training set, so a
-// lever that decides the outcome for 17 of 368 positives (domain 5: going left on the top floor
-// reaches the wall only when lever B has opened the door) gains less than the thresholds, and the
-// precondition then promises the wall to an agent that never touched the lever. Here the training
-// points are bucketed into cells of the selected variables; a cell that holds both labels is a
-// conflict the selected variables cannot resolve, and a candidate variable that splits such cells
+// variable that decides the outcome for a few percent of the positives gains less than the
+// thresholds, and the precondition then promises that outcome where it does not happen. Here the
+// training points are bucketed into cells of the selected variables; a cell that holds both labels
+// is a conflict the selected variables cannot resolve, and a candidate variable that splits such cells
 // (a threshold with the labels on either side, a gap between them) clearly more often than the same
 // variable shuffled within each cell is added, the most useful first, until none qualifies.
 #pragma once
@@ -63,8 +62,8 @@ inline std::vector<std::vector<Index>> conflict_cells(const Points& X, const Lab
 }
 
 // The best threshold on the values for the labels (either orientation); the points it classifies
-// correctly, per label, when it recalls at least `purity` of each label (a cell of 2,400 negatives
-// and 65 positives is not resolved by calling everything negative) and the values on either side of
+// correctly, per label, when it recalls at least `purity` of each label (a cell of many negatives
+// and few positives is not resolved by calling everything negative) and the values on either side of
 // it are at least `gap` apart; else {0, 0}.
 inline std::pair<Index, Index> resolved_by_split(std::vector<std::pair<double, int>> vl, double purity, double gap) {
   std::sort(vl.begin(), vl.end());

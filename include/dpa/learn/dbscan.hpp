@@ -1,6 +1,6 @@
 // DBSCAN (Ester et al. 1996): density-based clustering with Euclidean distance, optionally on a subset
 // of the dimensions. The Clusterer policy of dpa: effect clustering and the start-set overlap tests of
-// partitioning (skills-to-symbols spec section 3).
+// partitioning.
 #pragma once
 
 #include <cmath>

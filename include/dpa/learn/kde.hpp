@@ -1,6 +1,6 @@
 // Isotropic Gaussian kernel density estimation: p(x) = (1/n) sum_i N(x; x_i, h^2 I). The
-// DensityEstimator policy of dpa, used for effect distributions and symbols (skills-to-symbols spec
-// section 5), with the bandwidth fixed, by Scott's or Silverman's rule, or by k-fold cross-validation.
+// DensityEstimator policy of dpa, used for effect distributions and symbols, with the bandwidth
+// fixed, by Scott's or Silverman's rule, or by k-fold cross-validation.
 #pragma once
 
 #include <algorithm>
@@ -86,7 +86,7 @@ public:
   const Points& points() const { return points_; }
   bool fitted() const { return h_ > 0; }
   // Whether cross-validation chose the smallest or largest usable grid value (the optimum may lie
-  // outside the grid; on quantised data it is usually the lower edge, spec section 13.15).
+  // outside the grid; on quantised data it is usually the lower edge).
   bool bandwidth_at_grid_edge() const { return at_edge_; }
   // The held-out log-likelihood of each usable grid value, in ascending bandwidth order (cross_validated).
   const std::vector<std::pair<double, double>>& cv_scores() const { return cv_scores_; }

@@ -1,6 +1,6 @@
 // RbfSvm: a binary C-support vector classifier (RBF or linear kernel) trained by SMO, with Platt
-// probabilities. The ProbabilisticClassifier policy of dpa (precondition and goal classifiers,
-// skills-to-symbols spec section 4.4); numerically it agrees with libsvm 3.24 on the same problem.
+// probabilities. The ProbabilisticClassifier policy of dpa (precondition and goal classifiers);
+// numerically it agrees with libsvm 3.24 on the same problem.
 #pragma once
 
 #include <algorithm>

@@ -17,8 +17,8 @@
 namespace dpa::options {
 
 // What d_steps counts. Algorithm 2 increments T once per selection of a_p (each selection runs a_p
-// until it stops); the paper's experiment section speaks of "d_steps primitive actions". Both are
-// offered; selections is the default because it is what the algorithm says.
+// until it stops); the paper's experiments speak of "d_steps primitive actions". Both are offered;
+// selections is the default because it is what the algorithm says.
 enum class DiscoveryBudget { selections, primitive_steps };
 
 struct DiscoveryConfig {

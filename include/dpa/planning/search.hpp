@@ -99,8 +99,8 @@ public:
   }
   // The most likely plan: A* with h_max on -log p, so the plan whose planned outcomes are jointly
   // most probable. This is the one to execute open-loop in a learned model: unit costs let the
-  // search ride a rare outcome (a partition's 8% branch that lands two floors down) as readily as a
-  // certain one, and such plans almost never work in the world.
+  // search ride a rare outcome (a partition's unlikely branch) as readily as a certain one, and such
+  // plans almost never work in the world.
   static DeterminizedAStar most_likely() { return optimal(CostModel::neg_log_probability); }
   // Fast satisficing: greedy best-first with h_FF.
   static DeterminizedAStar fast(CostModel cost = CostModel::unit) {

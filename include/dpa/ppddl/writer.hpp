@@ -35,8 +35,9 @@ inline void check_name(std::string_view name, std::string_view what, std::string
 
 // Rounds probabilities to thousandths so that they sum to the rounded total: floor each, then hand
 // the missing units to the largest remainders (Hamilton's method; ties to the earlier outcome).
-// Rounding each value on its own can leave the sum at 1 +- 0.002 (defect 11 of the reference), which a
-// strict reader refuses. When plain rounding already sums right, the result is plain rounding.
+// Rounding each value on its own can leave the sum at 1 +- 0.002 (a defect of the reference's
+// writer), which a strict reader refuses. When plain rounding already sums right, the result is
+// plain rounding.
 inline std::vector<std::int64_t> round_to_units(const std::vector<double>& probabilities) {
   std::vector<std::int64_t> units(probabilities.size());
   std::vector<double> remainder(probabilities.size());

@@ -367,7 +367,7 @@ private:
         break;
       }
       case ObjectKind::key: case ObjectKind::gold:
-        // Bag slots fill from the bottom-right corner leftwards, fixed at pick-up (§4.4).
+        // Bag slots fill from the bottom-right corner leftwards, fixed at pick-up.
         s.x = (map_->width - 1 - static_cast<int>(bag_.size())) * cell;
         s.y = (map_->height - 1) * cell;
         s.place = ItemPlace::bag;
