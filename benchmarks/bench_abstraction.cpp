@@ -5,7 +5,8 @@
 // `bench_abstraction --chain DIR [--threads N] [--keep A]`: the chain of one run's builds instead. DIR
 // holds `treasure_game run --save-data`'s transitions.csv, initiation.csv and cycles.csv; for every
 // cycle's prefix of the data it builds the model from scratch and from the previous cycle's model
-// (settings reuse, and with --keep A the preconditions kept where they label A of the new data right),
+// (settings reuse, and the preconditions kept where they label A of the new data right: --keep A,
+// by default the programs' 0.99; --keep 0 refits every changed partition),
 // each chain in a process of its own, and prints the two build times side by side with the peak
 // memory of each process.
 #include <sys/resource.h>
@@ -110,19 +111,13 @@ void BM_Build(benchmark::State& state) {
 }
 BENCHMARK(BM_Build)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 
-// The programs' model rules (examples/model_rules.hpp), which the loop's builds use.
+// The programs' model rules (the recommended presets), which the loop's builds use; `keep` replaces
+// the preset's keep_agreement (--keep).
 dpa::Abstraction chain_abstraction(int threads, double keep) {
-  dpa::AbstractionConfig config;
+  auto config = dpa::AbstractionConfig::recommended();
   config.threads = threads;
-  config.grounding.require_support = true;
-  config.symbols.identity = dpa::abstraction::SymbolIdentity::mutual_coverage;
-  config.grounding.evidence_rows = 2;
-  config.precondition.reuse_growth = 0.25;
-  config.precondition.reuse_sigmoid = true;
   config.precondition.keep_agreement = keep;
-  dpa::learn::PreconditionSvmConfig svm;
-  svm.resolve_conflicts = true;
-  return dpa::Abstraction(config, dpa::learn::PreconditionSvm(svm));
+  return dpa::Abstraction(config, dpa::learn::PreconditionSvm(dpa::learn::PreconditionSvmConfig::recommended()));
 }
 
 struct Prefix {
@@ -253,7 +248,7 @@ int main(int argc, char** argv) {
         return 2;
       }
       int threads = 2;
-      double keep = 0;
+      double keep = dpa::AbstractionConfig::recommended().precondition.keep_agreement;  // the programs' default
       for (int j = 1; j + 1 < argc; ++j) {
         if (std::strcmp(argv[j], "--threads") == 0) threads = std::atoi(argv[j + 1]);
         if (std::strcmp(argv[j], "--keep") == 0) keep = std::atof(argv[j + 1]);

@@ -75,6 +75,16 @@ if(DPA_BUILD_TESTS)
   add_test(NAME "examples: treasure_game run writes check-run traces, the data and replay pictures that agree with its report"
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/run-outputs
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_run_outputs.cmake)
+  # The presets reproduce the committed grids' identities: the programs' defaults are the grid of
+  # today's defaults, --reference-rules the reference pipeline's.
+  add_test(NAME "examples: treasure_game's default rules are the recommended presets of the committed grid"
+           COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game>
+                   -DGRID=${CMAKE_CURRENT_SOURCE_DIR}/results/keep-preconditions-domain4-AB/grid.txt
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_settings.cmake)
+  add_test(NAME "examples: treasure_game --reference-rules is the reference presets of the committed grid"
+           COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game>
+                   -DGRID=${CMAKE_CURRENT_SOURCE_DIR}/results/require-support-domains-1-2/grid.txt -DARGS=--reference-rules
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_settings.cmake)
   # The summary's outcome table classifies every complete trial once.
   add_test(NAME "examples: treasure_game experiment summary classifies each trial's outcome"
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/outcomes

@@ -1,14 +1,9 @@
-// The rules in which the programs depart from the reference pipeline, as command-line options shared
-// by treasure_game and abstract so that one flag sets the same configuration in both (a model rebuilt
-// by `abstract` from a run's saved data is the run's model only if the two agree).
-//
-// The programs turn on the rules that the grid in examples/results/recommended-settings/ measured
-// together: against the previous defaults (the goal-state translation alone) it succeeds in more
-// cycles on domains 1-4 (p = 0.013), is the first setting with successes of distance babbling on
-// domain 5, and its domain-5 builds on the same data take a fifth of the time. The library's own
-// configs keep the reference's values for these rules, so a user who calls the library directly
-// gets the published model, and `--reference-rules` gives the same from the programs. Each on/off
-// rule has an --x / --no-x pair.
+// The model rules as command-line options shared by treasure_game and abstract, so that one flag sets
+// the same configuration in both (a model rebuilt by `abstract` from a run's saved data is the run's
+// model only if the two agree). The defaults are the library's recommended presets
+// (AbstractionConfig::recommended(), PreconditionSvmConfig::recommended()) and `--reference-rules`
+// gives the reference presets; the evidence for each rule is in examples/results/README.md. Each
+// on/off rule has an --x / --no-x pair.
 #pragma once
 
 #include <algorithm>
@@ -24,26 +19,33 @@
 
 namespace dpa_examples {
 
-// The values; the defaults are the programs' (recommended) ones, and `reference()` the reference's.
+// The rules' values, read from a pair of presets; default-constructed: the recommended ones.
 struct ModelRules {
-  bool resolve_conflicts = true;  // PreconditionSvmConfig::resolve_conflicts
-  bool require_support = true;    // GroundingConfig::require_support
-  bool joint_support = false;     // GroundingConfig::require_joint_support (off: no gain on domain 3)
-  bool mutual_symbols = true;     // SymbolConfig::identity = mutual_coverage (off: mean_and_range)
-  bool observed_grounding = true; // GroundingConfig::evidence_rows = 2 (off: 0)
-  double split_gap = 0;           // PartitionConfig::split_gap (0 = off, the reference)
-  double reuse_settings = 0.25;   // PreconditionConfig::reuse_growth (0 = off: every build searches)
-  bool reuse_sigmoid = true;      // PreconditionConfig::reuse_sigmoid
-  double keep_agreement = 0.99;   // PreconditionConfig::keep_agreement (0 = off: refit every build)
+  bool resolve_conflicts = false;  // PreconditionSvmConfig::resolve_conflicts
+  bool require_support = false;    // GroundingConfig::require_support
+  bool joint_support = false;      // GroundingConfig::require_joint_support
+  bool mutual_symbols = false;     // SymbolConfig::identity = mutual_coverage (off: mean_and_range)
+  bool observed_grounding = false; // GroundingConfig::evidence_rows = 2 (off: 0)
+  double split_gap = 0;            // PartitionConfig::split_gap (0 = off)
+  double reuse_settings = 0;       // PreconditionConfig::reuse_growth (0 = off: every build searches)
+  bool reuse_sigmoid = false;      // PreconditionConfig::reuse_sigmoid
+  double keep_agreement = 0;       // PreconditionConfig::keep_agreement (0 = off: refit every build)
 
+  ModelRules() : ModelRules(dpa::AbstractionConfig::recommended(), dpa::learn::PreconditionSvmConfig::recommended()) {}
+  ModelRules(const dpa::AbstractionConfig& c, const dpa::learn::PreconditionSvmConfig& svm)
+      : resolve_conflicts(svm.resolve_conflicts),
+        require_support(c.grounding.require_support),
+        joint_support(c.grounding.require_joint_support),
+        mutual_symbols(c.symbols.identity == dpa::abstraction::SymbolIdentity::mutual_coverage),
+        observed_grounding(c.grounding.evidence_rows > 0),
+        split_gap(c.partition.split_gap),
+        reuse_settings(c.precondition.reuse_growth),
+        reuse_sigmoid(c.precondition.reuse_sigmoid),
+        keep_agreement(c.precondition.keep_agreement) {}
+
+  static ModelRules recommended() { return {}; }
   static ModelRules reference() {
-    return {.resolve_conflicts = false,
-            .require_support = false,
-            .mutual_symbols = false,
-            .observed_grounding = false,
-            .reuse_settings = 0,
-            .reuse_sigmoid = false,
-            .keep_agreement = 0};
+    return {dpa::AbstractionConfig::reference(), dpa::learn::PreconditionSvmConfig::reference()};
   }
 
   // The library settings; the Abstraction's constructor refuses inconsistent ones (reuse_sigmoid
@@ -53,7 +55,7 @@ struct ModelRules {
     config.grounding.require_joint_support = joint_support;
     config.symbols.identity =
         mutual_symbols ? dpa::abstraction::SymbolIdentity::mutual_coverage : dpa::abstraction::SymbolIdentity::mean_and_range;
-    config.grounding.evidence_rows = observed_grounding ? 2 : 0;
+    config.grounding.evidence_rows = observed_grounding ? dpa::AbstractionConfig::recommended().grounding.evidence_rows : 0;
     config.partition.split_gap = split_gap;
     config.precondition.reuse_growth = reuse_settings;
     config.precondition.reuse_sigmoid = reuse_sigmoid;

@@ -64,6 +64,15 @@ constexpr const char* build_id = DPA_BUILD_REVISION;
 // The protocol: the paper's Table 2, with the knobs a user may want to change.
 // ---------------------------------------------------------------------------------------------
 
+const dpa::agent::DiscoverPlanActConfig& recommended_loop() {
+  static const auto c = dpa::agent::DiscoverPlanActConfig::recommended();
+  return c;
+}
+const dpa::agent::DiscoverPlanActConfig& reference_loop() {
+  static const auto c = dpa::agent::DiscoverPlanActConfig::reference();
+  return c;
+}
+
 struct Protocol {
   int dpa_eps = 4;
   int dpa_steps = 0;  // 0 = the paper's value for the domain (50, 50, 150, 200, 800)
@@ -76,9 +85,10 @@ struct Protocol {
   // The rules in which the program departs from the reference (model_rules.hpp: on by default,
   // --reference-rules turns them off); require_support also applies to the goal translation.
   dpa_examples::ModelRules model;
-  int goal_states = 5;  // DiscoverPlanActConfig::goal_translation_states (0 = the reference: classifier only)
-  bool narrow_goal = true;  // DiscoverPlanActConfig::narrow_model_goal
-  bool producible_targets = true;  // StateToSymbolsConfig::producible_only (targets and translated goals)
+  // The loop's rules, from DiscoverPlanActConfig::recommended() (--reference-rules: reference()).
+  int goal_states = recommended_loop().goal_translation_states;
+  bool narrow_goal = recommended_loop().narrow_model_goal;
+  bool producible_targets = recommended_loop().translation.producible_only;
   int abstraction_threads = 0;  // 0 = OpenMP's default
 
   int steps_for(int domain) const { return dpa_steps > 0 ? dpa_steps : tg::paper_dpa_steps[domain - 1]; }
@@ -103,7 +113,7 @@ struct Protocol {
 };
 
 dpa::agent::DiscoverPlanActConfig loop_config(const Protocol& p, int domain_steps) {
-  dpa::agent::DiscoverPlanActConfig c;
+  auto c = dpa::agent::DiscoverPlanActConfig::recommended();
   c.discovery.episodes = p.d_eps;
   c.discovery.steps = p.d_steps;
   c.collect.episodes = p.dpa_eps;
@@ -461,6 +471,7 @@ struct ExperimentArgs {
   std::string shard = "1/1";
   int threads = 2;
   fs::path out;
+  bool print_settings = false;
   Protocol protocol;
 };
 
@@ -690,6 +701,10 @@ std::string compare(const fs::path& a_folder, const fs::path& b_folder, const st
 int experiment_command(const ExperimentArgs& args) {
   check_protocol(args.protocol, args.cycles);
   const auto grid = make_grid(args);
+  if (args.print_settings) {  // the grid's identity as grid.txt records it, without running
+    fmt::print("settings: {}\n", grid.settings);
+    return 0;
+  }
   const auto shard = dpa::agent::Shard::parse(args.shard);
   if (args.threads < 1) dpa::fail("--threads {}: need at least 1", args.threads);
   prepare_output(args.out);
@@ -751,10 +766,11 @@ int main(int argc, char** argv) {
     cmd->add_option("--replan-runs", p.replan_runs, "closed-loop (replanning) executions per cycle");
     cmd->add_option("--sigma", p.sigma, "distance babbling noise per dimension");
     auto& rules = rule_options.emplace_back(*cmd, p.model);
-    rules.flag("--narrow-goal", p.narrow_goal, false, "narrow the model's goal symbols with the end states that were not goals");
-    rules.flag("--producible-targets", p.producible_targets, false,
+    rules.flag("--narrow-goal", p.narrow_goal, reference_loop().narrow_model_goal,
+               "narrow the model's goal symbols with the end states that were not goals");
+    rules.flag("--producible-targets", p.producible_targets, reference_loop().translation.producible_only,
                "translate targets and goal states only into symbols the model can make true");
-    rules.value("--goal-states", p.goal_states, 0,
+    rules.value("--goal-states", p.goal_states, reference_loop().goal_translation_states,
                 "without goal symbols from the model, translate up to this many goal states (0 = off)");
   };
 
@@ -782,6 +798,8 @@ int main(int argc, char** argv) {
   exp_cmd->add_option("--shard", exp.shard, "run slice k of n (k/n)");
   exp_cmd->add_option("--threads", exp.threads, "trials at once");
   exp_cmd->add_option("--out", exp.out, "experiment folder (resumed if it holds this grid)")->required();
+  exp_cmd->add_flag("--print-settings", exp.print_settings,
+                    "print the settings line of the grid's identity (grid.txt) and exit without running");
   add_protocol(exp_cmd, exp.protocol);
 
   fs::path merge_out;

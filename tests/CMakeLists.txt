@@ -24,7 +24,7 @@ endif()
 # the same headers read again per translation unit.
 add_library(dpa_test_pch OBJECT pch.cpp)
 target_link_libraries(dpa_test_pch PRIVATE dpa_test_support)
-target_precompile_headers(dpa_test_pch PRIVATE <catch2/catch.hpp> <dpa/dpa.hpp>)
+target_precompile_headers(dpa_test_pch PRIVATE <catch2/catch.hpp> <dpa/dpa.hpp> <dpa/harness.hpp>)
 
 function(dpa_add_layer_tests layer)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/*.cpp)
@@ -70,6 +70,11 @@ add_library(dpa_header_check OBJECT ${header_units})
 target_link_libraries(dpa_header_check PRIVATE dpa::dpa dpa_warnings)
 target_compile_options(dpa_header_check PRIVATE -O0)
 endif()
+# The file input and output without POSIX (DPA_NO_POSIX), as on a system without <unistd.h>.
+add_executable(dpa_portable_files portable/portable_files.cpp)
+target_link_libraries(dpa_portable_files PRIVATE dpa::dpa dpa_warnings)
+add_test(NAME "core: file input and output work with the standard library alone (DPA_NO_POSIX)"
+         COMMAND dpa_portable_files ${CMAKE_CURRENT_BINARY_DIR}/portable-files)
 add_subdirectory(fuzz)
 
 # The build revision that experiments record (cmake/build-revision.cmake) tells a clean tree from a

@@ -1,4 +1,6 @@
-// The umbrella header: everything most users of dpa need, in one include. Programs that use one
+// The library's umbrella header: the portable library in one include (standard C++, Eigen and fmt;
+// file input and output use POSIX where it is there). The research harness (experiment runner,
+// SVG pictures, progress output, the Treasure Game) is in dpa/harness.hpp. Programs that use one
 // layer only (say, the learners or the planner) compile faster including that layer's headers.
 #pragma once
 
@@ -30,19 +32,13 @@
 #include "dpa/ppddl/parser.hpp"
 #include "dpa/ppddl/writer.hpp"
 
-// options, the agent loop, experiments
+// options and the agent loop
 #include "dpa/agent/discover_plan_act.hpp"
-#include "dpa/agent/experiment.hpp"
+#include "dpa/agent/fidelity.hpp"
 #include "dpa/agent/goal_selector.hpp"
+#include "dpa/agent/plan_trace.hpp"
 #include "dpa/agent/state_to_symbols.hpp"
 #include "dpa/options/discovery.hpp"
 #include "dpa/options/explore.hpp"
 #include "dpa/options/option.hpp"
-
-// the example world and pictures
-#include "dpa/envs/treasure_game/domains.hpp"
-#include "dpa/envs/treasure_game/game.hpp"
-#include "dpa/envs/treasure_game/render.hpp"
-#include "dpa/io/chart.hpp"
-#include "dpa/io/progress.hpp"
-#include "dpa/io/svg.hpp"
+#include "dpa/options/search.hpp"

@@ -206,3 +206,16 @@ TEST_CASE("write_domain and write_problem replace the file atomically", "[ppddl]
   CHECK_THROWS_WITH(pp::write_domain(d, dir / "missing" / "domain.ppddl"), Catch::Contains("missing"));
   std::filesystem::remove_all(dir);
 }
+
+TEST_CASE("to_name makes an option's name a PPDDL name and leaves a valid name as it is", "[ppddl][writer]") {
+  using dpa::ppddl::to_name;
+  CHECK(to_name("(go_left,interact)") == "go_left_interact");
+  CHECK(to_name("(go_up,{})") == "go_up");
+  CHECK(to_name("go_left_option") == "go_left_option");
+  CHECK(to_name("2 doors") == "o2_doors");
+  CHECK(to_name("(,)").empty());
+  for (const char* text : {"(go_left,interact)", "a b  c", "-x-", "über-lever", "(1,2)"}) {
+    INFO(text);
+    CHECK(dpa::ppddl::is_name(to_name(text)));
+  }
+}

@@ -38,8 +38,8 @@
 
 namespace dpa::abstraction {
 
-// Every hyperparameter of the pipeline, with the reference's values (skills-to-symbols §12). The
-// policies' own hyperparameters (DBSCAN eps and min_samples, the SVM grids, the KDE bandwidth grid)
+// Every hyperparameter of the pipeline, with the reference's values (the paper's and the reference
+// implementation's). The policies' own hyperparameters (DBSCAN eps and min_samples, the SVM grids, the KDE bandwidth grid)
 // live in the policies' config aggregates, handed in already configured.
 struct AbstractionConfig {
   PartitionConfig partition{};
@@ -48,14 +48,34 @@ struct AbstractionConfig {
   GroundingConfig grounding{};
   GoalConfig goal{};
   std::string domain_name = "dpa";
-  // PPDDL names of the options by id; a missing or empty entry becomes "option-<id>". Actions are
-  // named "<option name>-partition-<p>-<k>", k = the action's position in the domain.
+  // Names of the options by id, made valid PPDDL names (ppddl::to_name: "(go_left,interact)" ->
+  // "go_left_interact"); a missing or empty entry becomes "option-<id>". Actions are named
+  // "<option name>-partition-<p>-<k>", k = the action's position in the domain.
   std::vector<std::string> option_names{};
   // OpenMP threads for the whole build, the learners' own loops included (0 = the OpenMP default):
   // with 1 nothing in the build runs in parallel, which is what trials running side by side need.
   int threads = 0;
   // Called after each stage with its name and wall seconds (progress output); may be empty.
   std::function<void(std::string_view stage, double seconds)> progress{};
+
+  // The reference pipeline's rules: the default-constructed config.
+  static AbstractionConfig reference() { return {}; }
+  // The rules the programs use, which predict the world better and rebuild faster (the evidence is
+  // in examples/results/README.md): a precondition symbol must hold in one of its partition's own
+  // states, an action takes its outcomes from the rows where its precondition was seen, symbols are
+  // one when each holds on half the other's samples, and a changed partition keeps its previous
+  // precondition where that labels the new data right, or reuses its settings while its data grew
+  // by at most a quarter. Use it with learn::PreconditionSvmConfig::recommended().
+  static AbstractionConfig recommended() {
+    AbstractionConfig c;
+    c.grounding.require_support = true;
+    c.grounding.evidence_rows = 2;
+    c.symbols.identity = SymbolIdentity::mutual_coverage;
+    c.precondition.reuse_growth = 0.25;
+    c.precondition.reuse_sigmoid = true;
+    c.precondition.keep_agreement = 0.99;
+    return c;
+  }
 };
 
 // What a build did, for logs and the example's summary.
@@ -102,7 +122,6 @@ inline std::uint64_t hash_initiation(const InitiationData& d, Index begin, Index
 }
 
 template <typename Classifier, typename Density, typename Clusterer>
-  requires ProbabilisticClassifier<Classifier> && DensityEstimator<Density> && dpa::Clusterer<Clusterer>
 class AbstractionType;
 
 template <typename Classifier, typename Density>
@@ -142,10 +161,13 @@ public:
     if (id < 0 || static_cast<std::size_t>(id) >= vocabulary_.size()) fail("SymbolicModel: no symbol {}", id);
     return fmt::format("symbol_{}", id);
   }
+  // The option's PPDDL name: its configured name made a valid name ("(go_left,interact)" ->
+  // "go_left_interact"), or "option-<id>".
   std::string option_name(OptionId option) const {
-    if (option >= 0 && static_cast<std::size_t>(option) < option_names_.size() &&
-        !option_names_[static_cast<std::size_t>(option)].empty())
-      return option_names_[static_cast<std::size_t>(option)];
+    if (option >= 0 && static_cast<std::size_t>(option) < option_names_.size()) {
+      auto name = ppddl::to_name(option_names_[static_cast<std::size_t>(option)]);
+      if (!name.empty()) return name;
+    }
     return fmt::format("option-{}", option);
   }
   std::string action_name(std::size_t k) const {
@@ -228,7 +250,6 @@ public:
 
 private:
   template <typename C, typename D, typename K>
-    requires ProbabilisticClassifier<C> && DensityEstimator<D> && dpa::Clusterer<K>
   friend class AbstractionType;
 
   void check_state(Index size) const {
@@ -252,14 +273,9 @@ private:
   BuildReport report_;
 };
 
-// The default effect clusterer: DBSCAN with eps 0.03 where the reference uses 0.05. At 0.05 DBSCAN
-// chains stop positions less than a cell apart into one outcome: in domain 1 `(go_left,interact)`
-// stops at the wall (x = 0.09) and where the key comes within reach (x = 0.14-0.17) became one
-// effect, and in domain 3 `(go_down,interact)` stops on a ladder (y = 0.51) and on the floor below
-// (y = 0.54) another, so plans expected the wrong one. Rebuilt from the same loop data at three build
-// seeds, runs reaching the goal of 20 went from 0, 0, 0 to 17, 0, 17 (domain 1, eps 0.02-0.04 alike)
-// and from 0, 0, 18 to 0, 18, 19 (domain 3, eps 0.03). The reference data's 40 partitions are the
-// same for every eps from 0.02 to 0.05. Other policies: default-constructed.
+// The default effect clusterer: DBSCAN with eps 0.03 where the reference uses 0.05, which chains
+// stop positions less than a grid cell apart (a wall and the spot an object comes within reach) into
+// one outcome, so that plans expect the wrong one. Other policies: default-constructed.
 inline constexpr double effect_eps = 0.03;
 template <typename C>
   requires dpa::Clusterer<C>
@@ -270,15 +286,11 @@ C default_effect_clusterer() {
     return C{};
 }
 
-// The clusterer of the start-set tests (SHARED and OVERLAP of partitioning) that goes with an
-// effect clusterer. The reference uses DBSCAN with eps 0.05 for both. On full start states that
-// radius fragments one start region into several clusters wherever a variable the option does not
-// care about scatters (a lever angle drawn anew within a band 0.15 wide, say), and a fragment that
-// shares no cluster is not split off: in domain 3 climbs from y = 0.30 then stayed with the tiny
-// moves that start and end on the floor at y = 0.08, and the model believed that climbing at
-// y = 0.08 leads down to y = 0.30. Eps 0.06 keeps them apart there and leaves the reference data's
-// partitions as published (40; 0.07 splits one more go_left), and stays below the game's cell height
-// (0.077), so adjacent floors are not chained. Other policies: a copy of the effect clusterer.
+// The clusterer of the start-set tests of partitioning that goes with an effect clusterer. The
+// reference uses DBSCAN with eps 0.05 for both; on full start states that radius fragments one start
+// region into several wherever a variable the option ignores scatters, and a fragment that shares no
+// cluster is not split off. Eps 0.06 keeps such regions whole and stays below the distance of two
+// adjacent floors of the Treasure Game (0.077). Other policies: a copy of the effect clusterer.
 inline constexpr double start_set_eps = 0.06;
 template <typename C>
   requires dpa::Clusterer<C>
@@ -291,9 +303,14 @@ inline learn::Dbscan start_set_clusterer(const learn::Dbscan& effects) {
   return learn::Dbscan(std::move(c));
 }
 
+// Skills to symbols over any classifier, density estimator and clusterer (core/concepts.hpp states
+// each contract; the static_asserts name what a policy lacks).
 template <typename Classifier, typename Density, typename Clusterer>
-  requires ProbabilisticClassifier<Classifier> && DensityEstimator<Density> && dpa::Clusterer<Clusterer>
 class AbstractionType {
+  static_assert(check_probabilistic_classifier<Classifier>());
+  static_assert(check_density_estimator<Density>());
+  static_assert(check_clusterer<Clusterer>());
+
 public:
   using Model = SymbolicModel<Classifier, Density>;
 

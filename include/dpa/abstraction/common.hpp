@@ -77,28 +77,6 @@ inline std::vector<int> positions_in(std::span<const int> subset, std::span<cons
   return out;
 }
 
-// A classifier that reports the state variables it reads (learn::PreconditionSvm does); the
-// abstraction then uses them as the precondition mask, otherwise every variable.
-template <typename C>
-concept HasFeatures = requires(const C& c) {
-  { c.features() } -> std::convertible_to<std::vector<int>>;
-};
-
-// A classifier whose fit chooses settings (variables, hyperparameters) that a later fit on similar
-// data may take instead of searching again (learn::PreconditionSvm does); the abstraction then
-// reuses a partition's settings from the previous build (PreconditionConfig::reuse_growth).
-template <typename C>
-concept ReusesSettings = requires(const C& c, C& m, const Points& X, const Labels& y, Rng& rng) {
-  c.settings();
-  m.fit_with(c.settings(), X, y, rng);
-};
-// ... and whose settings can carry the fitted probability calibration too
-// (PreconditionConfig::reuse_sigmoid).
-template <typename C>
-concept ReusesCalibration = ReusesSettings<C> && requires(const C& c, C& m, const Points& X, const Labels& y, Rng& rng) {
-  m.fit_with(c.calibrated_settings(), X, y, rng);
-};
-
 // Wall-clock seconds since construction, for the per-stage timings.
 class Stopwatch {
 public:

@@ -1,7 +1,7 @@
-// Precondition learning (skills-to-symbols §4): a probabilistic classifier per partition, trained on
-// the partition's start states (positives) against the option's infeasible initiation states and the
-// start states of the option's other partitions (negatives), under a sample cap that keeps all
-// positives when they are the minority (§13.5).
+// Precondition learning: a probabilistic classifier per partition, trained on the partition's start
+// states (positives) against the option's infeasible initiation states and the start states of the
+// option's other partitions (negatives), under a sample cap that keeps all positives when they are
+// the minority.
 #pragma once
 
 #include <algorithm>
@@ -23,24 +23,24 @@
 namespace dpa::abstraction {
 
 struct PreconditionConfig {
-  // Cap on positives + negatives per classifier (the published run's 10,000; 0 = no cap).
+  // Cap on positives + negatives per classifier (the reference's 10,000; 0 = no cap).
   Index max_samples = 10000;
   // Add the start states of the option's other partitions as negatives (the reference's default).
   bool augment_negatives = true;
-  // Below the cap's share, keep every positive and draw only negatives (§13.5). With false, the
-  // reference's rule: keep all positives only below `few_positives`, else keep the class ratio.
+  // Below the cap's share, keep every positive and draw only negatives. With false, the reference's
+  // rule: keep all positives only below `few_positives`, else keep the class ratio.
   bool keep_minority_positives = true;
   Index few_positives = 100;
-  // Settings reuse across builds (the loop rebuilds on data that only grows; discover-plan-act §11.2
-  // and §11.3). When build() is given the previous model, a partition that matches one of it (same
-  // option, `reuse_overlap` of the rows each had in the old data in common) and whose positive and
-  // negative candidates grew by at most `reuse_growth` since its settings were last searched is
-  // fitted with those settings (ReusesSettings: the variables and (C, gamma)), skipping the
-  // selection and the grid. 0 = off (every build searches; the published figures). A partition
-  // that outgrew the bound searches again, so the settings follow the data in steps of that size.
+  // Settings reuse across builds (the loop rebuilds on data that only grows). When build() is given
+  // the previous model, a partition that matches one of it (same option, `reuse_overlap` of the rows
+  // each had in the old data in common) and whose positive and negative candidates grew by at most
+  // `reuse_growth` since its settings were last searched is fitted with those settings
+  // (ClassifierReusesSettings: the variables and (C, gamma)), skipping the selection and the grid. 0 = off
+  // (every build searches, as the reference does). A partition that outgrew the bound searches
+  // again, so the settings follow the data in steps of that size.
   double reuse_growth = 0;
   double reuse_overlap = 0.95;
-  // With reuse, keep the previous fit's probability calibration as well (ReusesCalibration: Platt's
+  // With reuse, keep the previous fit's probability calibration as well (ClassifierReusesCalibration: Platt's
   // sigmoid), so that a reused fit is one SMO solve on the current data instead of six. Off by
   // default: the decision values of the refitted SVM are calibrated by a sigmoid of older data.
   bool reuse_sigmoid = false;
@@ -75,8 +75,9 @@ struct TrainingSet {
   Index negatives = 0;
 };
 
-// Picks rows under the cap (§4.2, with §13.5), then copies them once. `pos_source`/`neg_source`
-// give, for each candidate, the matrix and column it comes from.
+// Picks rows under the cap (PreconditionConfig::max_samples and keep_minority_positives), then
+// copies them once. `pos_source`/`neg_source` give, for each candidate, the matrix and column it
+// comes from.
 struct SampleSource {
   const PointsView* points;
   Index column;
@@ -183,7 +184,7 @@ private:
 template <typename Classifier>
 Mask classifier_mask(const Classifier& c, Index state_dim) {
   Mask mask;
-  if constexpr (HasFeatures<Classifier>) {
+  if constexpr (ClassifierFeatures<Classifier>) {
     for (int v : c.features()) mask.push_back(v);
     std::sort(mask.begin(), mask.end());
     mask.erase(std::unique(mask.begin(), mask.end()), mask.end());
@@ -257,7 +258,7 @@ double agreement(const Precondition<Classifier>& p, const std::vector<SampleSour
 // Learns the precondition of `partitions[which]`; `partitions` are all partitions of its option.
 // `previous`: what the previous build learned for the partition this one continues (or nothing);
 // kept under PreconditionConfig::keep_agreement, else its settings are reused under reuse_growth
-// when the classifier ReusesSettings.
+// when the classifier satisfies ClassifierReusesSettings.
 template <typename Classifier>
   requires ProbabilisticClassifier<Classifier>
 Precondition<Classifier> learn_precondition(const TransitionData& transitions, const InitiationData& initiation,
@@ -311,13 +312,13 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
   TrainingSet t = make_training_set(pos, neg, config, rng);
   Classifier c = prototype;
   bool reused = false;
-  if constexpr (ReusesSettings<Classifier>) {
+  if constexpr (ClassifierReusesSettings<Classifier>) {
     const double g = 1 + config.reuse_growth;
     reused = config.reuse_growth > 0 && previous && previous->classifier() &&
              static_cast<double>(np) <= g * static_cast<double>(previous->searched_positives()) &&
              static_cast<double>(nn) <= g * static_cast<double>(previous->searched_negatives());
     if (reused) {
-      if constexpr (ReusesCalibration<Classifier>) {
+      if constexpr (ClassifierReusesCalibration<Classifier>) {
         if (config.reuse_sigmoid) c.fit_with(previous->classifier()->calibrated_settings(), t.X, t.y, rng);
         else c.fit_with(previous->classifier()->settings(), t.X, t.y, rng);
       } else {

@@ -41,15 +41,12 @@ namespace dpa::agent {
 
 struct DiscoverPlanActConfig {
   options::DiscoveryConfig discovery{};  // d_eps = 1, d_steps = 200 selections (Table 2)
-  options::CollectConfig collect{};      // dpa_eps = 4; dpa_steps per domain (150 = domain 3)
+  options::CollectConfig collect{};      // dpa_eps = 4 episodes; dpa_steps per episode (per world)
   // Planner calls per cycle for ω^EX: the first target plus the published driver's 20 retries.
   int target_attempts = 21;
   // Search budgets (ω^EX and replanning; ω^g). The expansion counts are the limits that bind, so a
   // seed gives the same cycles on any machine; the times only guard against a runaway search
-  // (CycleReport::searches_out_of_time counts the searches they stopped). On a domain-5 model of
-  // 5,229 actions A* expands about 5,000 states a second and the largest two-fact target search
-  // takes 5,583 expansions; the former limit of 2 s (and 200,000 expansions) bound at about 10,000
-  // expansions there, fewer on a loaded machine.
+  // (CycleReport::searches_out_of_time counts the searches they stopped).
   planning::SearchBudget target_budget{20'000, 60.0};
   planning::SearchBudget task_budget{50'000, 120.0};
   // The score: ω^g executed open-loop `check_runs` times from a plain reset (the driver: any of 20).
@@ -61,33 +58,47 @@ struct DiscoverPlanActConfig {
   int max_replans = 20;  // per run
   // The closed-loop check searches once per observed symbolic state and reuses that answer in
   // later runs of the same cycle: its 20 runs meet the same states again and again, and a search
-  // that finds nothing spends its whole expansion budget (on a domain-5 model some 4 s, up to 400
-  // times a cycle). Nothing changes for a planner whose answer depends only on the task and the
+  // that finds nothing spends its whole expansion budget, possibly hundreds of times a cycle. Nothing changes for a planner whose answer depends only on the task and the
   // start, as the built-in one's does while the expansion limit binds; switch it off for a planner
   // that draws at random.
   bool memoize_replans = true;
   StateToSymbolsConfig translation{};
   // When the model has no goal symbols although exploration reached the task goal, translate the
-  // goal states themselves into symbols (§7, as the paper describes Σ_g), trying up to this many
+  // goal states themselves into symbols (as the paper describes Σ_g), trying up to this many
   // distinct goal-flagged end states in row order; the first whose translation has a task plan is
   // the goal. Each translation is narrowed with the end states that were not goals
   // (exclude_non_goals). The model's goal classifier (the reference's procedure) needs several goal
-  // states: an SVM cannot be tuned and calibrated on one. An action-babbling trial on domain 1 that
-  // reached the goal once, in cycle 5, had no goal symbols in any of its 15 cycles; with this it
-  // succeeds from cycle 5 on. 0 = off, the reference's behaviour. The translation draws from the
-  // check's stream, so the agent explores exactly as it would without it.
+  // states: an SVM cannot be tuned and calibrated on one, so without this an agent that reached the
+  // goal once has no goal to plan to. 0 = off, the reference's behaviour. The translation draws from
+  // the check's stream, so the agent explores exactly as it would without it.
   int goal_translation_states = 5;
   // Narrow the model's own goal symbols as the translated ones are (exclude_non_goals), from the
   // first goal-flagged end state in which they hold. Goal completion adds a factor only when one
-  // symbol holds in every goal state, and goal states can differ on a factor the goal needs: in a
-  // domain-4 trial (seed 9010366402918475729, cycle 15) the 18 goal states hold the gold in either bag
-  // slot (the slot depends on whether the key was picked up first), the goal came out as "at the top
-  // with the key in the bag", which 14 non-goal end states (the gold still on the floor) satisfy, and
-  // the task plan fetched the key and climbed home without the gold. Off by default: the committed
-  // grids were measured without it.
+  // symbol holds in every goal state, and goal states can differ on a factor the goal needs (an
+  // object held in either of two places): the goal then leaves that factor out, and end states that
+  // are not goals satisfy it. Off by default, as in the reference.
   bool narrow_model_goal = false;
   // Experience::initial_state for the goal selector; empty = the mean recorded reset state.
   std::optional<State> selector_origin{};
+
+  // The reference's loop: the goal only from the model's goal classifier, targets translated into
+  // any symbols. (Default-constructed differs only in goal_translation_states = 5.)
+  static DiscoverPlanActConfig reference() {
+    DiscoverPlanActConfig c;
+    c.goal_translation_states = 0;
+    return c;
+  }
+  // The loop the programs use, with AbstractionConfig::recommended(): goal states translated when
+  // the model has no goal symbols, the model's goal narrowed likewise, targets translated only into
+  // symbols the model can make true, and the translation's support rule the abstraction's.
+  static DiscoverPlanActConfig recommended() {
+    DiscoverPlanActConfig c;
+    c.goal_translation_states = 5;
+    c.narrow_model_goal = true;
+    c.translation.producible_only = true;
+    c.translation.search.require_support = abstraction::AbstractionConfig::recommended().grounding.require_support;
+    return c;
+  }
 };
 
 // Everything one cycle did, for logs, the results CSV and the example's pictures.
@@ -163,11 +174,24 @@ inline std::string format_plan(const std::vector<std::string>& names) {
 
 namespace detail {
 
+// The classifier type of a builder's SymbolicModel (the default target classifier), void for any
+// other builder, so that the loop's static_asserts report the fault instead of this lookup.
 template <typename Model>
-struct ModelClassifier;
+struct ModelClassifier {
+  using type = void;
+};
 template <typename Classifier, typename Density>
 struct ModelClassifier<abstraction::SymbolicModel<Classifier, Density>> {
   using type = Classifier;
+};
+template <typename Builder>
+struct BuilderClassifier {
+  using type = void;
+};
+template <typename Builder>
+  requires requires { typename Builder::Model; }
+struct BuilderClassifier<Builder> {
+  using type = typename ModelClassifier<typename Builder::Model>::type;
 };
 
 class Stopwatch {
@@ -180,13 +204,24 @@ private:
 
 }  // namespace detail
 
-template <typename Environment, typename Abstraction, typename Planner, typename GoalSelector>
-  requires dpa::Environment<Environment> && dpa::Planner<Planner, planning::Task, planning::SearchBudget> &&
-           dpa::GoalSelector<GoalSelector, Experience>
+// The loop over any policies (core/concepts.hpp states each contract): an Environment, a
+// ModelBuilder whose Model is a SymbolicModel, a Planner of planning::Task, a GoalSelector, and the
+// classifier that translates targets into symbols (by default the model's precondition classifier).
+template <typename Environment, typename Abstraction, typename Planner, typename GoalSelector,
+          typename TargetClassifier = typename detail::BuilderClassifier<Abstraction>::type>
 class DiscoverPlanActType {
+  static_assert(check_environment<Environment>());
+  static_assert(check_model_builder<Abstraction>());
+  static_assert(!std::is_void_v<typename detail::BuilderClassifier<Abstraction>::type>,
+                "DiscoverPlanAct: the abstraction's Model must be abstraction::SymbolicModel<Classifier, Density> "
+                "(the loop reads its symbols, actions and PPDDL); wrap AbstractionType to build one");
+  static_assert(check_planner<Planner, planning::Task, planning::SearchBudget>());
+  static_assert(check_goal_selector<GoalSelector, Experience>());
+  static_assert(check_probabilistic_classifier<TargetClassifier>());
+
 public:
   using Model = typename Abstraction::Model;
-  using Classifier = typename detail::ModelClassifier<Model>::type;
+  using Classifier = TargetClassifier;
   using Translator = StateToSymbolsType<Classifier>;
 
   DiscoverPlanActType(Environment environment, Abstraction abstraction, Planner planner, GoalSelector selector,
@@ -359,7 +394,7 @@ private:
   std::optional<planning::Plan> solve_from(const planning::Task& task, const planning::StateBits& start,
                                            const planning::SearchBudget& budget) {
     std::optional<planning::Plan> plan;
-    if constexpr (requires { planner_.solve_from(task, start, budget); }) {
+    if constexpr (PlannerSolveFrom<Planner, planning::Task, planning::StateBits, planning::SearchBudget>) {
       plan = planner_.solve_from(task, start, budget);
     } else {
       planning::Task copy = task;
@@ -370,7 +405,7 @@ private:
     return plan;
   }
   void note_search() {
-    if constexpr (requires { planner_.last_stats().out_of_time; })
+    if constexpr (PlannerTimeStats<Planner>)
       searches_out_of_time_ += planner_.last_stats().out_of_time;
   }
 
@@ -406,7 +441,7 @@ private:
       // An empty plan means the target already holds at the start: no exploration gained, try again.
       if (!plan || plan->empty()) {
         ++(plan ? r.targets_at_start : r.targets_unsolved);
-        if constexpr (requires { planner_.last_stats().budget_exhausted; })
+        if constexpr (PlannerBudgetStats<Planner>)
           r.targets_out_of_budget += !plan && planner_.last_stats().budget_exhausted;
         continue;
       }
@@ -601,4 +636,15 @@ private:
   int searches_out_of_time_ = 0;  // in the current cycle
 };
 
+// The loop with dpa's default abstraction (SVM preconditions, KDE effects, DBSCAN) and planner; pass
+// planning::DeterminizedAStar::most_likely() for the planner the programs use.
+template <typename Environment, typename GoalSelector = DistanceGoalBabbling>
+using DiscoverPlanAct = DiscoverPlanActType<Environment, abstraction::Abstraction, planning::DeterminizedAStar, GoalSelector>;
+
 }  // namespace dpa::agent
+
+namespace dpa {
+using agent::DiscoverPlanAct;
+using agent::DiscoverPlanActConfig;
+using agent::DiscoverPlanActType;
+}  // namespace dpa

@@ -1,4 +1,4 @@
-// Goal selectors (intrinsic motivation, the paper's Section on goal babbling): each cycle the agent asks one for a
+// Goal selectors (intrinsic motivation, the paper's goal babbling): each cycle the agent asks one for a
 // low-level target state; a plan to it (ω^EX) pushes the next cycle's exploration towards that state.
 // Action babbling never proposes one; goal babbling picks a visited state; distance babbling the far
 // one; novelty babbling one holding the symbol the agent has seen least.
@@ -25,7 +25,7 @@ struct Experience {
   const TransitionData& transitions;
   // s_init of η(s). Empty = the mean of the recorded reset states (transitions.initial_states()),
   // which is the reset state itself when resets are deterministic; the published driver's "first
-  // row of the table" is the reset state only by accident of its row order (§6.3).
+  // row of the table" is the reset state only by accident of its row order.
   std::optional<State> initial_state{};
   // The current model's view, for selectors that value symbolic situations (SymbolicSelector): per
   // transition row the symbol observed on each factor of its end state (-1 where none holds), and
@@ -34,10 +34,10 @@ struct Experience {
   std::span<const int> start_symbols{};
 };
 
-// A selector that reads Experience::end_symbols declares `static constexpr bool wants_symbols = true`;
-// the loop then observes every end state with the model before asking it.
+// A selector that reads Experience::end_symbols declares `static constexpr bool wants_symbols = true`
+// (dpa::GoalSelectorWantsSymbols); the loop then observes every end state with the model first.
 template <typename G>
-concept SymbolicSelector = requires { requires G::wants_symbols; };
+concept SymbolicSelector = GoalSelectorWantsSymbols<G>;
 
 // Which recorded states count as "visited": the published selectors draw from the start states of
 // the transitions (a state the agent stood in and chose an option from, so it lies inside some

@@ -10,8 +10,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-
-#include <sys/mman.h>
 #include <limits>
 #include <optional>
 #include <set>
@@ -24,7 +22,12 @@
 #include "dpa/core/error.hpp"
 #include "dpa/core/types.hpp"
 #include "dpa/detail/atomic_file.hpp"
+#include "dpa/detail/platform.hpp"
 #include "dpa/detail/regular_file.hpp"
+
+#if DPA_MMAP_FILES
+#include <sys/mman.h>
+#endif
 
 namespace dpa::csv {
 
@@ -255,29 +258,45 @@ void for_each_field(const Cursor& cursor, std::string_view line, std::size_t exp
   }
 }
 
-// A whole file's bytes, memory-mapped read-only where the system allows it: reading the 58 MB
-// initiation table through a std::string costs a zero-fill and a copy that cost more than parsing it.
+// A whole file's bytes, memory-mapped read-only where the system allows it: reading a large table
+// through a std::string costs a zero-fill and a copy that can cost more than parsing it.
 class FileText {
 public:
   explicit FileText(const std::filesystem::path& path) {
+#if DPA_MMAP_FILES
     const dpa::detail::RegularFile file(path);  // refuses a FIFO, device or folder without blocking
     size_ = file.size();
     if (size_ > 0) {
-      void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE | MAP_POPULATE, file.descriptor(), 0);
+#ifdef MAP_POPULATE
+      constexpr int flags = MAP_PRIVATE | MAP_POPULATE;  // Linux: read it in now, not page by page
+#else
+      constexpr int flags = MAP_PRIVATE;
+#endif
+      void* p = ::mmap(nullptr, size_, PROT_READ, flags, file.descriptor(), 0);
       if (p == MAP_FAILED) fail("{}: cannot map the file into memory", path.string());
       data_ = static_cast<const char*>(p);
     }
+#else
+    text_ = dpa::detail::read_regular_file(path);
+    data_ = text_.data();
+    size_ = text_.size();
+#endif
   }
   FileText(const FileText&) = delete;
   FileText& operator=(const FileText&) = delete;
   ~FileText() {
+#if DPA_MMAP_FILES
     if (data_) ::munmap(const_cast<char*>(data_), size_);
+#endif
   }
   std::string_view view() const { return {data_ ? data_ : "", size_}; }
 
 private:
   const char* data_ = nullptr;
   std::size_t size_ = 0;
+#if !DPA_MMAP_FILES
+  std::string text_;
+#endif
 };
 
 using dpa::detail::write_file_atomically;

@@ -12,11 +12,28 @@
 #include <vector>
 
 #include <fmt/format.h>
-#include <unistd.h>
 
 #include "dpa/core/error.hpp"
+#include "dpa/detail/platform.hpp"
+
+#if DPA_POSIX_FILES
+#include <unistd.h>
+#else
+#include <chrono>
+#endif
 
 namespace dpa::detail {
+
+// Distinguishes this process's temporary files from another's: the process id, or without POSIX the
+// start time in nanoseconds.
+inline unsigned long long process_tag() {
+#if DPA_POSIX_FILES
+  return static_cast<unsigned long long>(::getpid());
+#else
+  static const auto tag = static_cast<unsigned long long>(std::chrono::steady_clock::now().time_since_epoch().count());
+  return tag;
+#endif
+}
 
 // Writes `text` to a fresh temporary file beside `path` and returns its name; on failure removes it
 // and throws dpa::Error naming `path`.
@@ -25,7 +42,7 @@ inline std::filesystem::path write_temporary(const std::filesystem::path& path, 
   // never write through each other's temporary file.
   static std::atomic<unsigned> counter{0};
   auto tmp = path;
-  tmp += fmt::format(".tmp.{}.{}", ::getpid(), counter++);
+  tmp += fmt::format(".tmp.{}.{}", process_tag(), counter++);
   std::error_code ignored;
   std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
   if (!out) fail("{}: cannot open for writing", path.string());

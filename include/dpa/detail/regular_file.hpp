@@ -10,13 +10,21 @@
 #include <string_view>
 #include <system_error>
 
+#include "dpa/core/error.hpp"
+#include "dpa/detail/platform.hpp"
+
+#if DPA_POSIX_FILES
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
-
-#include "dpa/core/error.hpp"
+#else
+#include <fstream>
+#include <iterator>
+#endif
 
 namespace dpa::detail {
+
+#if DPA_POSIX_FILES
 
 // What a path that is not a regular file is, in words for a message.
 inline std::string_view file_kind(mode_t mode) {
@@ -84,6 +92,52 @@ private:
   std::size_t size_ = 0;
   std::filesystem::path path_;
 };
+
+#else  // the standard library only: the type is checked before opening (a FIFO still cannot block it)
+
+inline std::string_view file_kind(std::filesystem::file_type type) {
+  using std::filesystem::file_type;
+  switch (type) {
+    case file_type::directory: return "a directory";
+    case file_type::fifo: return "a FIFO (named pipe)";
+    case file_type::character: return "a character device";
+    case file_type::block: return "a block device";
+    case file_type::socket: return "a socket";
+    case file_type::regular: return "a regular file";
+    default: return "not a regular file";
+  }
+}
+
+inline void require_regular_file(const std::filesystem::path& path) {
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (ec) fail("{}: cannot read the file ({})", path.string(), ec.message());
+  if (status.type() != std::filesystem::file_type::regular)
+    fail("{}: is {}, not a regular file", path.string(), file_kind(status.type()));
+}
+
+class RegularFile {
+public:
+  explicit RegularFile(const std::filesystem::path& path) : path_(path) {
+    require_regular_file(path);
+    in_.open(path, std::ios::binary);
+    if (!in_) fail("{}: cannot open for reading", path.string());
+    std::error_code ec;
+    size_ = static_cast<std::size_t>(std::filesystem::file_size(path, ec));
+  }
+  std::size_t size() const { return size_; }
+  std::string read_all() {
+    std::string text((std::istreambuf_iterator<char>(in_)), std::istreambuf_iterator<char>());
+    if (in_.bad()) fail("{}: reading failed", path_.string());
+    return text;
+  }
+
+private:
+  std::ifstream in_;
+  std::size_t size_ = 0;
+  std::filesystem::path path_;
+};
+#endif
 
 inline std::string read_regular_file(const std::filesystem::path& path) { return RegularFile(path).read_all(); }
 

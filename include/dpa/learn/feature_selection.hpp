@@ -1,6 +1,6 @@
-// Precondition classifiers: the reference's backward-then-forward selection of state variables
-// (skills-to-symbols spec section 4.3), scored by cross-validated balanced accuracy instead of accuracy
-// (section 13.4), optionally widened by the variables that resolve label conflicts (conflict_features.hpp,
+// Precondition classifiers: the reference's backward-then-forward selection of state variables,
+// scored by cross-validated balanced accuracy instead of accuracy (so that a rare class counts),
+// optionally widened by the variables that resolve label conflicts (conflict_features.hpp,
 // off by default), then (C, gamma) re-tuned on the chosen variables and a Platt-calibrated RbfSvm fitted.
 // PreconditionSvm is a ProbabilisticClassifier over the full state; it looks only at its features.
 #pragma once
@@ -39,7 +39,7 @@ struct PreconditionSvmConfig {
   bool select_features = true;       // false: use every variable
   // After the selection, add the variables that resolve label conflicts among the selected ones
   // (conflict_features.hpp): what a variable that matters only in a small region needs. Off by
-  // default: the published grid and the README's figures were measured without it.
+  // default: the reference has no such pass.
   bool resolve_conflicts = false;
   ConflictConfig conflicts{};
   int platt_folds = 5;
@@ -49,15 +49,22 @@ struct PreconditionSvmConfig {
   Index coarse_samples = 500;  // stratified subsample for the all-variable search and the selection (0 = all)
   // Stratified subsample for the (C, gamma) grid on the selected variables (0 = all). The final model
   // and Platt's sigmoid are still fitted on all the data. The grid is most of a precondition's cost
-  // (up to about 100 SMO runs against 6); on a domain-5 dataset of 48,000 transitions (10,000-point
-  // training sets) the precondition stage went from 107 s to 36 s with 2,000. On the reference's
-  // largest partition it chose C 11, gamma 20 (balanced accuracy 0.9997 on the sample) where the
-  // exhaustive search chose 3, 14 (0.9993 on all data); bench_learn's PreconditionModelSelection.
+  // (up to about 100 SMO runs against 6), so a subsample cuts it severalfold; the chosen (C, gamma)
+  // may differ from the exhaustive search's at nearly the same score (bench_learn compares them).
   Index tune_samples = 2000;
   int coarse_stride = 3;        // the all-variable search uses every k-th value of each grid
   bool warm_start = true;       // start each C from the solution of the previous C (same gamma, same fold)
   double tolerance = 1e-3;
   double cache_mb = 100;        // per gamma
+
+  // The reference's rules (the default-constructed config) and the programs' (conflict resolution
+  // on), to go with abstraction::AbstractionConfig::reference() and recommended().
+  static PreconditionSvmConfig reference() { return {}; }
+  static PreconditionSvmConfig recommended() {
+    PreconditionSvmConfig c;
+    c.resolve_conflicts = true;
+    return c;
+  }
 };
 
 namespace detail {
@@ -450,10 +457,10 @@ private:
     return {Xs, ys};
   }
 
-  // Spec section 4.3 with balanced accuracy: (C*, gamma*) from a (coarse) grid on all variables, a
-  // backward pass that keeps each variable whose removal costs more than removal_threshold, the best
-  // single variable if none was kept, then one forward pass adding variables that gain more than
-  // addition_threshold (stopping at a perfect score).
+  // The reference's selection with balanced accuracy: (C*, gamma*) from a (coarse) grid on all
+  // variables, a backward pass that keeps each variable whose removal costs more than
+  // removal_threshold, the best single variable if none was kept, then one forward pass adding
+  // variables that gain more than addition_threshold (stopping at a perfect score).
   std::vector<int> select(const Points& X, const Labels& y, const std::vector<int>& all) {
     detail::SvmCrossValidation full(X, y, all, config_.folds, config_);
     const auto coarse = detail::grid_search_svm(full, config_.c_grid, config_.gamma_grid, config_.coarse_stride,

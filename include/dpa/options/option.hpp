@@ -123,7 +123,7 @@ namespace detail {
 // option repeats its primitive.
 template <typename Env>
 std::uint64_t available_mask(const Env& env) {
-  if constexpr (requires { { env.available_mask() } -> std::convertible_to<std::uint64_t>; }) {
+  if constexpr (EnvironmentAvailableMask<Env>) {
     return static_cast<std::uint64_t>(env.available_mask());
   } else {
     std::uint64_t mask = 0;
@@ -135,7 +135,7 @@ std::uint64_t available_mask(const Env& env) {
 
 template <typename Env>
 bool one_shot(const Env& env, int primitive) {
-  if constexpr (requires { { env.one_shot(primitive) } -> std::convertible_to<bool>; }) {
+  if constexpr (EnvironmentOneShot<Env>) {
     return env.one_shot(primitive);
   } else {
     return false;

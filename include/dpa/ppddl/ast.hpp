@@ -21,6 +21,28 @@ inline bool is_name(std::string_view name) {
   return true;
 }
 
+// `text` made a name: every run of other characters becomes one '_', leading and trailing ones are
+// dropped, and a name that would not start with a letter gets an "o" in front. "(go_left,interact)"
+// -> "go_left_interact"; a valid name is returned as it is. Empty text gives "".
+inline std::string to_name(std::string_view text) {
+  auto keep = [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-' || c == '_';
+  };
+  std::string out;
+  bool gap = false;
+  for (char c : text) {
+    if (!keep(c)) {
+      gap = !out.empty();
+      continue;
+    }
+    if (gap) out += '_';
+    gap = false;
+    out += c;
+  }
+  if (!out.empty() && !is_name(out)) out.insert(0, "o");
+  return out;
+}
+
 struct Literal {
   std::string predicate;
   bool positive = true;
