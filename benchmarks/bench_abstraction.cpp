@@ -29,7 +29,7 @@
 
 #include <dpa/abstraction/abstraction.hpp>
 #include <dpa/core/csv.hpp>
-#include <dpa/learn/feature_selection.hpp>
+#include <dpa/learn/precondition_svm.hpp>
 
 #include "reference_data.hpp"
 

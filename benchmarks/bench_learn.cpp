@@ -26,8 +26,8 @@
 #include <dpa/learn/kde.hpp>
 #include <dpa/learn/svm.hpp>
 
-#if __has_include(<dpa/learn/feature_selection.hpp>)
-#include <dpa/learn/feature_selection.hpp>
+#if __has_include(<dpa/learn/precondition_svm.hpp>)
+#include <dpa/learn/precondition_svm.hpp>
 #define DPA_BENCH_PRECONDITION 1
 #endif
 

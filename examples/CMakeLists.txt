@@ -33,7 +33,7 @@ if(DPA_BUILD_TESTS)
 endif()
 
 # The main program refuses bad input with a message naming the fault, a non-zero exit and no files
-# left behind (examples/tests/expect_failure.cmake).
+# left behind (examples/tests/expect_exit.cmake).
 if(DPA_BUILD_TESTS)
   set(dpa_bad_input_out ${CMAKE_CURRENT_BINARY_DIR}/bad-input)
   file(WRITE ${dpa_bad_input_out}-map/bad.map "name bad\n[grid]\n//L//\n/.?./\n/////\n[objects]\n[links]\n")
@@ -41,7 +41,8 @@ if(DPA_BUILD_TESTS)
   function(dpa_expect_refusal name expect)
     add_test(NAME "examples: treasure_game refuses ${name}"
              COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game> "-DARGS=${ARGN}" "-DEXPECT=${expect}"
-                     -DOUT=${dpa_bad_input_out}/out -DCLEAN_OUT=1 -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_failure.cmake)
+                     -DEXIT=nonzero -DOUT=${dpa_bad_input_out}/out -DCLEAN_OUT=1
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_exit.cmake)
   endfunction()
   set(out ${dpa_bad_input_out}/out)
   dpa_expect_refusal("an unknown domain" "unknown domain '7'" run --domain 7 --strategy DB --out ${out})
@@ -69,8 +70,8 @@ if(DPA_BUILD_TESTS)
   add_test(NAME "examples: abstract refuses --previous without --reuse-settings"
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:abstract>
                    "-DARGS=${dpa_bad_input_out}-file;${dpa_bad_input_out}-file;--out;${out};--reuse-settings;0;--previous;${dpa_bad_input_out}-file;${dpa_bad_input_out}-file"
-                   "-DEXPECT=--previous needs --reuse-settings" -DOUT=${out} -DCLEAN_OUT=1
-                   -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_failure.cmake)
+                   "-DEXPECT=--previous needs --reuse-settings" -DEXIT=nonzero -DOUT=${out} -DCLEAN_OUT=1
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_exit.cmake)
   # run's trace of the check runs, its saved data and its replay pictures agree with what it reports.
   add_test(NAME "examples: treasure_game run writes check-run traces, the data and replay pictures that agree with its report"
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/run-outputs

@@ -15,7 +15,7 @@
 #include <fmt/format.h>
 
 #include <dpa/abstraction/abstraction.hpp>
-#include <dpa/learn/feature_selection.hpp>
+#include <dpa/learn/precondition_svm.hpp>
 
 namespace dpa_examples {
 

@@ -19,6 +19,7 @@
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <dpa/abstraction/abstraction.hpp>
 #include <dpa/agent/discover_plan_act.hpp>
@@ -91,7 +92,10 @@ struct Protocol {
   bool producible_targets = recommended_loop().translation.producible_only;
   int abstraction_threads = 0;  // 0 = OpenMP's default
 
-  int steps_for(int domain) const { return dpa_steps > 0 ? dpa_steps : tg::paper_dpa_steps[domain - 1]; }
+  // --dpa-steps, else the paper's for a built-in domain (1..5), else 150 (domain 3's) for a map (0).
+  int steps_for(int domain) const {
+    return dpa_steps > 0 ? dpa_steps : domain > 0 ? tg::paper_dpa_steps[domain - 1] : 150;
+  }
   // What changes results; stored in the experiment's grid.txt so that resuming checks it.
   std::string describe() const {
     // The opt-in rules are named only when on. Grids measured before the goal-state translation
@@ -154,27 +158,21 @@ int domain_number(const std::string& text) {
   dpa::fail("unknown domain '{}': the built-in domains are 1, 2, 3, 4 and 5", text);
 }
 
+// The loop of one selector: the only place a loop is set up.
+template <typename Selector, typename Body>
+void with_selector_loop(Selector selector, Game game, const Protocol& p, int steps, Body&& body) {
+  dpa::agent::DiscoverPlanActType<Game, TgAbstraction, Planner, Selector> loop(
+      std::move(game), make_abstraction(p), Planner::most_likely(), std::move(selector), loop_config(p, steps));
+  body(loop);
+}
+
 // Calls body(loop) with the loop of the named strategy (the selector is a template parameter).
 template <typename Body>
 void with_loop(const std::string& strategy, Game game, const Protocol& p, int steps, Body&& body) {
-  auto config = loop_config(p, steps);
-  if (strategy == "AB") {
-    dpa::agent::DiscoverPlanActType<Game, TgAbstraction, Planner, dpa::agent::ActionBabbling> loop(
-        std::move(game), make_abstraction(p), Planner::most_likely(), dpa::agent::ActionBabbling{}, config);
-    body(loop);
-  } else if (strategy == "GB") {
-    dpa::agent::DiscoverPlanActType<Game, TgAbstraction, Planner, dpa::agent::GoalBabbling> loop(
-        std::move(game), make_abstraction(p), Planner::most_likely(), dpa::agent::GoalBabbling{}, config);
-    body(loop);
-  } else if (strategy == "DB") {
-    dpa::agent::DiscoverPlanActType<Game, TgAbstraction, Planner, dpa::agent::DistanceGoalBabbling> loop(
-        std::move(game), make_abstraction(p), Planner::most_likely(), dpa::agent::DistanceGoalBabbling({.sigma = p.sigma}), config);
-    body(loop);
-  } else {
-    dpa::agent::DiscoverPlanActType<Game, TgAbstraction, Planner, dpa::agent::NoveltyGoalBabbling> loop(
-        std::move(game), make_abstraction(p), Planner::most_likely(), dpa::agent::NoveltyGoalBabbling{}, config);
-    body(loop);
-  }
+  if (strategy == "AB") with_selector_loop(dpa::agent::ActionBabbling{}, std::move(game), p, steps, body);
+  else if (strategy == "GB") with_selector_loop(dpa::agent::GoalBabbling{}, std::move(game), p, steps, body);
+  else if (strategy == "DB") with_selector_loop(dpa::agent::DistanceGoalBabbling({.sigma = p.sigma}), std::move(game), p, steps, body);
+  else with_selector_loop(dpa::agent::NoveltyGoalBabbling{}, std::move(game), p, steps, body);
 }
 
 void check_protocol(const Protocol& p, int cycles) {
@@ -365,7 +363,7 @@ int run_command(const RunArgs& args) {
   check_protocol(args.protocol, args.cycles);
   int domain = 0;
   tg::Map map = args.map_file.empty() ? tg::domain(domain = domain_number(args.domain)) : tg::load_map(args.map_file);
-  const int steps = args.protocol.dpa_steps > 0 ? args.protocol.dpa_steps : domain ? tg::paper_dpa_steps[domain - 1] : 150;
+  const int steps = args.protocol.steps_for(domain);
   prepare_output(args.out);
   tg::render(map).save(args.out / "map.svg");
 
@@ -472,18 +470,53 @@ struct ExperimentArgs {
   int threads = 2;
   fs::path out;
   bool print_settings = false;
+  std::vector<fs::path> maps;  // map files run beside (or, without --domains, instead of) the domains
+  bool domains_given = false;
   Protocol protocol;
 };
 
-dpa::agent::Grid make_grid(const ExperimentArgs& a) {
+// The worlds of a grid by the grid's domain name: "domain1".."domain5", and "map-<name>" for a map file.
+struct GridWorlds {
+  std::vector<std::pair<std::string, tg::Map>> worlds;
+  std::string settings;  // " maps=<name>:<hash of the map text>,..." so a changed map is never resumed
+  const tg::Map& operator[](const std::string& name) const {
+    for (const auto& [n, m] : worlds)
+      if (n == name) return m;
+    dpa::fail("experiment: no world named '{}'", name);
+  }
+};
+
+GridWorlds grid_worlds(const ExperimentArgs& a) {
+  GridWorlds w;
+  if (a.domains_given || a.maps.empty())
+    for (const auto& d : a.domains) {
+      const int n = domain_number(d);
+      w.worlds.emplace_back(fmt::format("domain{}", n), tg::domain(n));
+    }
+  std::vector<std::string> hashes;
+  for (const auto& file : a.maps) {
+    dpa_examples::require_input_file(file, "--maps");
+    tg::Map map = tg::load_map(file);
+    const std::string name = dpa::ppddl::to_name("map-" + (map.name.empty() ? file.stem().string() : map.name));
+    const std::string text = map.to_text();
+    std::uint64_t h = 0xcbf29ce484222325ULL;
+    for (unsigned char c : text) h = (h ^ c) * 0x100000001b3ULL;  // FNV-1a of the map as parsed
+    hashes.push_back(fmt::format("{}:{:016x}", name, h));
+    w.worlds.emplace_back(name, std::move(map));
+  }
+  if (!hashes.empty()) w.settings = fmt::format(" maps={}", fmt::join(hashes, ","));
+  return w;
+}
+
+dpa::agent::Grid make_grid(const ExperimentArgs& a, const GridWorlds& worlds) {
   dpa::agent::Grid g;
-  for (const auto& d : a.domains) g.domains.push_back(fmt::format("domain{}", domain_number(d)));
+  for (const auto& [name, map] : worlds.worlds) g.domains.push_back(name);
   for (const auto& s : a.strategies) g.strategies.push_back(strategy_name(s));
   g.trials = a.trials;
   g.cycles = a.cycles;
   g.seed = a.seed;
   g.columns = metric_columns();
-  g.settings = a.protocol.describe();
+  g.settings = a.protocol.describe() + worlds.settings;
   g.build = build_id;
   // Novelty babbling takes distance babbling's seeds, so that each of its trials pairs with the DB
   // trial that starts alike (treasure_game compare --pair DB=NB).
@@ -700,7 +733,8 @@ std::string compare(const fs::path& a_folder, const fs::path& b_folder, const st
 
 int experiment_command(const ExperimentArgs& args) {
   check_protocol(args.protocol, args.cycles);
-  const auto grid = make_grid(args);
+  const auto worlds = grid_worlds(args);
+  const auto grid = make_grid(args, worlds);
   if (args.print_settings) {  // the grid's identity as grid.txt records it, without running
     fmt::print("settings: {}\n", grid.settings);
     return 0;
@@ -714,9 +748,9 @@ int experiment_command(const ExperimentArgs& args) {
 
   std::optional<dpa::io::Progress> progress;
   auto trial = [&](const dpa::agent::Run& run, dpa::agent::CycleSink& sink) {
-    const int domain = domain_number(run.domain);
+    const int domain = run.domain.starts_with("domain") ? domain_number(run.domain) : 0;
     dpa::Rng rng(run.seed);
-    with_loop(run.strategy, Game(tg::domain(domain)), protocol, protocol.steps_for(domain), [&](auto& loop) {
+    with_loop(run.strategy, Game(worlds[run.domain]), protocol, protocol.steps_for(domain), [&](auto& loop) {
       loop.run(run.cycles, rng, [&](const CycleReport& r) {
         auto rec = sink.record();
         fill(rec, r);
@@ -789,7 +823,11 @@ int main(int argc, char** argv) {
 
   ExperimentArgs exp;
   auto* exp_cmd = app.add_subcommand("experiment", "the grid domains x strategies x trials x cycles");
-  exp_cmd->add_option("--domains", exp.domains, "domains")->delimiter(',');
+  auto* domains_opt = exp_cmd->add_option("--domains", exp.domains, "built-in domains")->delimiter(',');
+  exp_cmd->add_option("--maps", exp.maps,
+                      "map files, run as worlds named map-<name> (without --domains: instead of the built-in ones; "
+                      "--dpa-steps, else 150)")
+      ->delimiter(',');
   exp_cmd->add_option("--strategies", exp.strategies, "strategies: AB, GB, DB (the paper's) and NB (novelty babbling)")
       ->delimiter(',');
   exp_cmd->add_option("--trials", exp.trials, "trials per domain and strategy");
@@ -833,7 +871,10 @@ int main(int argc, char** argv) {
       if (!run.map_file.empty()) dpa_examples::require_input_file(run.map_file, "--map");
       return run_command(run);
     }
-    if (*exp_cmd) return experiment_command(exp);
+    if (*exp_cmd) {
+      exp.domains_given = domains_opt->count() > 0;
+      return experiment_command(exp);
+    }
     if (*merge_cmd) {
       for (const auto& input : merge_inputs)
         if (!fs::is_directory(input)) dpa_examples::require_input_file(input, "merge input");

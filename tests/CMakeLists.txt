@@ -85,3 +85,40 @@ if(GIT_EXECUTABLE)
            COMMAND ${CMAKE_COMMAND} -DGIT_EXECUTABLE=${GIT_EXECUTABLE} -DSCRIPT=${PROJECT_SOURCE_DIR}/cmake/build-revision.cmake
                    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/build-revision-test -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/build_revision.cmake)
 endif()
+
+# ---- misuse tests (tests/misuse/*.cpp) ------------------------------------------------------------
+# A policy that breaks its contract is refused at compile time by a static_assert that names the
+# missing piece (core/concepts.hpp). Each file instantiates AbstractionType or DiscoverPlanActType
+# with one bad policy; its test runs the compiler with -fsyntax-only on it (the library's include
+# paths and OpenMP flag, nothing linked) and passes when the output holds the expected message.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  # Eigen's include folders, one -I each once COMMAND_EXPAND_LISTS splits the joined list ($<SEMICOLON>
+  # keeps the separator out of this list variable until then).
+  set(dpa_misuse_flags -std=c++20 -fsyntax-only -I${PROJECT_SOURCE_DIR}/include
+      "-I$<JOIN:$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>,$<SEMICOLON>-I>")
+  if(DPA_WITH_OPENMP)
+    separate_arguments(dpa_misuse_openmp NATIVE_COMMAND "${OpenMP_CXX_FLAGS}")
+    list(APPEND dpa_misuse_flags ${dpa_misuse_openmp})
+    foreach(dir IN LISTS OpenMP_CXX_INCLUDE_DIRS)
+      list(APPEND dpa_misuse_flags -I${dir})
+    endforeach()
+  endif()
+  # GCC: "static assertion failed: <message>"; clang: "static_assert failed due to requirement '...' \"<message>\"".
+  function(dpa_add_misuse_test what source message)
+    set(name "misuse: ${what} is refused by a static_assert naming it")
+    add_test(NAME "${name}"
+             COMMAND ${CMAKE_CXX_COMPILER} ${dpa_misuse_flags} ${CMAKE_CURRENT_SOURCE_DIR}/misuse/${source}
+             COMMAND_EXPAND_LISTS)
+    set_tests_properties("${name}" PROPERTIES PASS_REGULAR_EXPRESSION "static.assert(ion)? failed[^\n]*${message}"
+                                              LABELS misuse TIMEOUT 300)
+  endfunction()
+  dpa_add_misuse_test("a move-only classifier" move_only_classifier.cpp
+                      "ProbabilisticClassifier: must be copy-constructible")
+  dpa_add_misuse_test("a density estimator without marginal" density_without_marginal.cpp
+                      "DensityEstimator: missing [^\n]*`marginal\\(std::span<const int>\\)` returning the same type")
+  dpa_add_misuse_test("a goal selector without select" goal_selector_without_select.cpp
+                      "GoalSelector: missing `std::optional<State> select\\(const Experience&, Rng&\\)`")
+  dpa_add_misuse_test("a model builder whose Model is not a SymbolicModel" builder_without_symbolic_model.cpp
+                      "DiscoverPlanAct: the abstraction's Model must be abstraction::SymbolicModel<Classifier, Density>")
+endif()
+# ---- end of misuse tests --------------------------------------------------------------------------

@@ -1,9 +1,9 @@
-# Runs a program on an input at the edge and checks how it ends:
-#   cmake -DPROGRAM=... -DNAME=abstract -DARGS="a;b" -DEXPECT=regex [-DEXIT=1] [-DTIMEOUT=60]
+# Runs a program on an input at the edge, or one it must refuse, and checks how it ends:
+#   cmake -DPROGRAM=... [-DNAME=abstract] -DARGS="a;b" -DEXPECT=regex [-DEXIT=1|nonzero] [-DTIMEOUT=60]
 #         [-DFIFO=path] [-DMAKE_FILE=path] [-DOUT=folder -DCLEAN_OUT=1] -P expect_exit.cmake
-# Passes when the program exits with EXIT (default 1) within TIMEOUT seconds (a hang or an abort
-# fails) and its output matches EXPECT. A refusal (EXIT 1) must be one line on stderr,
-# "NAME: message", without the name doubled. FIFO is created as a named pipe before the run (nothing
+# Passes when the program exits with EXIT (default 1; "nonzero": any failure status, not a signal)
+# within TIMEOUT seconds (a hang or an abort fails) and its output matches EXPECT. With NAME, a
+# refusal (EXIT 1) must be one line on stderr, "NAME: message", without the name doubled. FIFO is created as a named pipe before the run (nothing
 # ever writes to it), MAKE_FILE as a small regular file; OUT, when given, must hold no files afterwards (a
 # refused run leaves nothing half-written behind).
 if(NOT DEFINED EXIT)
@@ -34,13 +34,17 @@ if(DEFINED FIFO)
   file(REMOVE "${FIFO}")
 endif()
 set(all "${out}${err}")
-if(NOT rc STREQUAL "${EXIT}")
+if(EXIT STREQUAL "nonzero")
+  if(NOT rc MATCHES "^[0-9]+$" OR rc EQUAL 0)
+    message(FATAL_ERROR "expected a failure status, got '${rc}':\n${all}")
+  endif()
+elseif(NOT rc STREQUAL "${EXIT}")
   message(FATAL_ERROR "expected exit status ${EXIT}, got '${rc}':\n${all}")
 endif()
 if(NOT all MATCHES "${EXPECT}")
   message(FATAL_ERROR "the output does not match '${EXPECT}' (exit ${rc}):\n${all}")
 endif()
-if(EXIT EQUAL 1)
+if(DEFINED NAME AND EXIT STREQUAL "1")
   string(STRIP "${err}" line)
   if(line MATCHES "\n")
     message(FATAL_ERROR "expected one line on stderr, got:\n${err}")

@@ -11,11 +11,12 @@
 #include "dpa/core/error.hpp"
 #include "dpa/core/parallel.hpp"
 #include "dpa/core/random.hpp"
+#include "dpa/core/stopwatch.hpp"
 #include "dpa/core/types.hpp"
 
 // learn: the default statistical policies
 #include "dpa/learn/dbscan.hpp"
-#include "dpa/learn/feature_selection.hpp"
+#include "dpa/learn/precondition_svm.hpp"
 #include "dpa/learn/kde.hpp"
 #include "dpa/learn/model_selection.hpp"
 #include "dpa/learn/svm.hpp"

@@ -133,7 +133,7 @@ TEST_CASE("grounding: pruning, full product and beam find the same accepted conj
   context.setConstant(0.5);
   const std::vector<int> factors{0, 1, 2};
   dpa::abstraction::GroundingConfig g;
-  dpa::abstraction::SearchStats full_stats, beam_stats;
+  dpa::abstraction::GroundingStats full_stats, beam_stats;
   auto full = dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g, &full_stats);
   REQUIRE(full.size() == 1);
   CHECK(full[0].symbols == std::vector<int>{1, 4, 7});
@@ -174,7 +174,7 @@ TEST_CASE("grounding: a symbol that holds in no context state is not a candidate
   const std::vector<int> factors{0};
   dpa::abstraction::GroundingConfig g;
   g.require_support = true;
-  dpa::abstraction::SearchStats stats;
+  dpa::abstraction::GroundingStats stats;
   auto found = dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g, &stats);
   REQUIRE(found.size() == 1);
   CHECK(found[0].symbols == std::vector<int>{2});
@@ -184,7 +184,7 @@ TEST_CASE("grounding: a symbol that holds in no context state is not a candidate
 
   // The reference trusts the classifier everywhere: all three are preconditions.
   g.require_support = false;
-  dpa::abstraction::SearchStats ref_stats;
+  dpa::abstraction::GroundingStats ref_stats;
   auto trusted = dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g, &ref_stats);
   REQUIRE(trusted.size() == 3);
   CHECK(ref_stats.unsupported == 0);
@@ -194,7 +194,7 @@ TEST_CASE("grounding: a symbol that holds in no context state is not a candidate
   Points between(2, 2);
   between << 0.2, 0.2, 0.5, 0.6;
   g.require_support = true;
-  dpa::abstraction::SearchStats between_stats;
+  dpa::abstraction::GroundingStats between_stats;
   CHECK(dpa::abstraction::find_conjunctions(scorer, factors, f, v, between, g.low_threshold, g, &between_stats).size() == 3);
   CHECK(between_stats.unsupported == 0);
 }
@@ -216,12 +216,12 @@ TEST_CASE("grounding: with joint support, a conjunction must hold as a whole in 
   const std::vector<int> factors{0, 1};
   dpa::abstraction::GroundingConfig g;
   g.require_support = true;
-  dpa::abstraction::SearchStats per_symbol;
+  dpa::abstraction::GroundingStats per_symbol;
   CHECK(dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g, &per_symbol).size() == 4);
   CHECK(per_symbol.jointly_unsupported == 0);
 
   g.require_joint_support = true;
-  dpa::abstraction::SearchStats joint;
+  dpa::abstraction::GroundingStats joint;
   const auto found = dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g, &joint);
   REQUIRE(found.size() == 2);
   CHECK(found[0].symbols == std::vector<int>{0, 2});

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <string>
 
+#include <dpa/agent/discover_plan_act.hpp>
 #include <dpa/core/types.hpp>
 
 namespace dpa::test {
@@ -43,5 +44,17 @@ struct SwitchCorridor {
   }
   bool goal_reached() const { return x == 4; }
 };
+
+// A loop configuration small enough for the corridor: short discovery and collection, few check runs.
+inline dpa::agent::DiscoverPlanActConfig small_loop_config() {
+  dpa::agent::DiscoverPlanActConfig c;
+  c.discovery.steps = 30;
+  c.collect.episodes = 4;
+  c.collect.steps = 20;
+  c.target_attempts = 5;
+  c.check_runs = 5;
+  c.replan_runs = 5;
+  return c;
+}
 
 }  // namespace dpa::test

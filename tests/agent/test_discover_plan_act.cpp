@@ -29,16 +29,7 @@ dpa::test::KnnClassifier knn1() {
   return k;
 }
 
-dpa::agent::DiscoverPlanActConfig small_config() {
-  dpa::agent::DiscoverPlanActConfig c;
-  c.discovery.steps = 30;
-  c.collect.episodes = 4;
-  c.collect.steps = 20;
-  c.target_attempts = 5;
-  c.check_runs = 5;
-  c.replan_runs = 5;
-  return c;
-}
+dpa::agent::DiscoverPlanActConfig small_config() { return dpa::test::small_loop_config(); }
 
 }  // namespace
 
@@ -324,4 +315,23 @@ TEST_CASE("An observer returning false stops the loop", "[dpa]") {
 TEST_CASE("Plans print in the paper's form", "[dpa]") {
   CHECK(dpa::agent::format_plan({}) == "[ ]");
   CHECK(dpa::agent::format_plan({"(go_down,{})", "(go_left,go_up)"}) == "[ 1:(go_down,{}),\n  2:(go_left,go_up) ]");
+}
+
+TEST_CASE("The loop's PPDDL action names say which option they run, by id and by name", "[dpa]") {
+  Loop<dpa::agent::DistanceGoalBabbling> loop(SwitchCorridor{}, KnnAbstraction{}, dpa::planning::DeterminizedAStar{},
+                                              dpa::agent::DistanceGoalBabbling{}, small_config(), knn1());
+  dpa::Rng rng(17);
+  loop.run(3, rng);
+  REQUIRE(loop.model());
+  const auto& m = *loop.model();
+  REQUIRE(!m.actions().empty());
+  for (std::size_t k = 0; k < m.actions().size(); ++k) {
+    const std::string name = m.action_name(k);
+    const dpa::OptionId option = m.option_of(k);
+    INFO(name);
+    CHECK(dpa::ppddl::is_name(name));
+    CHECK(dpa::planning::option_from_name(name) == option);  // a plan read back from the file maps to options
+    const std::string label = dpa::ppddl::to_name(loop.names_of({option}).front());  // "(right,{})" -> "right"
+    CHECK(name.rfind(fmt::format("option-{}-{}-partition-", option, label), 0) == 0);
+  }
 }

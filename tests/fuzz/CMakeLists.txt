@@ -5,6 +5,7 @@
 # first folder): dpa_fuzz_ppddl_parser /tmp/ppddl-fuzz <source>/tests/ppddl/corpus
 add_executable(dpa_ppddl_corpus ppddl_parser_fuzz.cpp corpus_main.cpp)
 target_link_libraries(dpa_ppddl_corpus PRIVATE dpa::dpa dpa_warnings)
+target_compile_definitions(dpa_ppddl_corpus PRIVATE DPA_CORPUS_PPDDL)
 
 set(dpa_ppddl_corpus_dir ${CMAKE_CURRENT_SOURCE_DIR}/../ppddl/corpus)
 add_test(NAME "ppddl: the parser refuses every file of the broken corpus"
@@ -18,8 +19,9 @@ endif()
 
 # The dataset CSV reader the same way: the broken files of tests/core/csv-corpus are each refused
 # with a positioned, short, printable message, and valid tables are a fixed point of format∘parse.
-add_executable(dpa_csv_corpus csv_fuzz.cpp csv_corpus_main.cpp)
+add_executable(dpa_csv_corpus csv_fuzz.cpp corpus_main.cpp)
 target_link_libraries(dpa_csv_corpus PRIVATE dpa::dpa dpa_warnings)
+target_compile_definitions(dpa_csv_corpus PRIVATE DPA_CORPUS_CSV)
 add_test(NAME "csv: the reader refuses every file of the broken corpus"
   COMMAND dpa_csv_corpus --expect-error ${CMAKE_CURRENT_SOURCE_DIR}/../core/csv-corpus)
 add_test(NAME "csv: valid tables are a fixed point of format after parse"

@@ -1,7 +1,7 @@
 // The libFuzzer target for the dataset CSV reader. Any input must either be refused with dpa::Error
 // or give a table whose formatted text is a fixed point of format∘parse; a crash, a hang, another
 // exception or a changed text is a bug. The same entry point backs the CSV corpus ctest
-// (csv_corpus_main.cpp) when libFuzzer is absent.
+// (corpus_main.cpp) when libFuzzer is absent.
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>

@@ -1,5 +1,5 @@
 #include <dpa/learn/conflict_features.hpp>
-#include <dpa/learn/feature_selection.hpp>
+#include <dpa/learn/precondition_svm.hpp>
 
 #include <algorithm>
 #include <cmath>

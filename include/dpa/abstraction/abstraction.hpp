@@ -32,7 +32,7 @@
 #include "dpa/core/error.hpp"
 #include "dpa/core/types.hpp"
 #include "dpa/learn/dbscan.hpp"
-#include "dpa/learn/feature_selection.hpp"
+#include "dpa/learn/precondition_svm.hpp"
 #include "dpa/learn/kde.hpp"
 #include "dpa/ppddl/ast.hpp"
 
@@ -58,7 +58,9 @@ struct AbstractionConfig {
   // Called after each stage with its name and wall seconds (progress output); may be empty.
   std::function<void(std::string_view stage, double seconds)> progress{};
 
-  // The reference pipeline's rules: the default-constructed config.
+  // The reference pipeline's rules: the default-constructed config. Where a default departs from
+  // the reference to avoid a defect of it (the effect clusterer's eps, the start-set radius below),
+  // its declaration says so; reference() keeps those fixes.
   static AbstractionConfig reference() { return {}; }
   // The rules the programs use, which predict the world better and rebuild faster (the evidence is
   // in examples/results/README.md): a precondition symbol must hold in one of its partition's own
@@ -84,8 +86,8 @@ struct BuildReport {
     double partition = 0, precondition = 0, effect = 0, symbols = 0, operators = 0, goal = 0, total = 0;
   } seconds;
   PartitionStats partition;
-  SearchStats grounding;  // over all partitions
-  SearchStats goal;
+  GroundingStats grounding;  // over all partitions
+  GroundingStats goal;
   std::vector<int> partitions_without_actions;  // indices into partitions()
   std::vector<int> partitions_with_beam;        // where the product exceeded the cap
   int preconditions_reused = 0;                 // fitted with the previous build's settings
@@ -162,13 +164,22 @@ public:
     return fmt::format("symbol_{}", id);
   }
   // The option's PPDDL name: its configured name made a valid name ("(go_left,interact)" ->
-  // "go_left_interact"), or "option-<id>".
+  // "go_left_interact"); else "option-<id>", followed by its label made a name when it has one
+  // ("option-3-go_left_interact", which still says the option's id to planning::option_from_name).
   std::string option_name(OptionId option) const {
     if (option >= 0 && static_cast<std::size_t>(option) < option_names_.size()) {
       auto name = ppddl::to_name(option_names_[static_cast<std::size_t>(option)]);
       if (!name.empty()) return name;
     }
-    return fmt::format("option-{}", option);
+    const auto label = ppddl::to_name(option_label(option));
+    return label.empty() ? fmt::format("option-{}", option) : fmt::format("option-{}-{}", option, label);
+  }
+  // Readable names of the options by id (the loop's "(go_left,interact)"): model.txt shows them, and
+  // options without a configured name carry them in their PPDDL names.
+  void label_options(std::vector<std::string> labels) { option_labels_ = std::move(labels); }
+  std::string option_label(OptionId option) const {
+    if (option >= 0 && static_cast<std::size_t>(option) < option_labels_.size()) return option_labels_[static_cast<std::size_t>(option)];
+    return {};
   }
   std::string action_name(std::size_t k) const {
     const auto& a = action(k);
@@ -261,6 +272,7 @@ private:
   std::uint64_t transitions_hash_ = 0, initiation_hash_ = 0;
   std::string domain_name_;
   std::vector<std::string> option_names_;
+  std::vector<std::string> option_labels_;
   std::vector<Partition> partitions_;
   std::vector<Precondition<Classifier>> preconditions_;
   std::vector<std::vector<Effect<Density>>> effects_;
@@ -480,7 +492,7 @@ public:
     {
       Stopwatch w;
       std::vector<std::vector<GroundedAction>> per(m.partitions_.size());
-      std::vector<SearchStats> stats(m.partitions_.size());
+      std::vector<GroundingStats> stats(m.partitions_.size());
       const Index context_size = std::max(config_.grounding.prune_context, config_.symbols.samples);
       std::optional<ObservedData> observed;
       if (config_.grounding.evidence_rows > 0) observed.emplace(m.vocabulary_, m.factors_.size(), transitions, initiation);

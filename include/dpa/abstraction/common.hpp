@@ -4,7 +4,6 @@
 #pragma once
 
 #include <algorithm>
-#include <chrono>
 #include <concepts>
 #include <cstdint>
 #include <span>
@@ -15,6 +14,7 @@
 #include "dpa/core/error.hpp"
 #include "dpa/core/parallel.hpp"
 #include "dpa/core/random.hpp"
+#include "dpa/core/stopwatch.hpp"
 #include "dpa/core/types.hpp"
 
 namespace dpa::abstraction {
@@ -77,15 +77,6 @@ inline std::vector<int> positions_in(std::span<const int> subset, std::span<cons
   return out;
 }
 
-// Wall-clock seconds since construction, for the per-stage timings.
-class Stopwatch {
-public:
-  double seconds() const {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  }
-
-private:
-  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
-};
+using dpa::Stopwatch;  // core/stopwatch.hpp
 
 }  // namespace dpa::abstraction

@@ -41,7 +41,8 @@ std::string describe_model(const SymbolicModel<Classifier, Density>& m) {
     const auto& part = m.partitions()[p];
     const auto& pre = m.precondition(p);
     out += fmt::format("  partition {} option {} ({}) index {} rows {} precondition {} (+{} / -{})\n", p, part.option,
-                       m.option_name(part.option), part.index, part.size(),
+                       m.option_label(part.option).empty() ? m.option_name(part.option) : m.option_label(part.option),
+                       part.index, part.size(),
                        pre.is_always() ? std::string("always") : mask_text(pre.mask()), pre.positives(), pre.negatives());
     for (std::size_t j = 0; j < part.outcomes.size(); ++j) {
       const auto& e = m.effects(p)[j];

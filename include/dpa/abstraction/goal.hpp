@@ -110,7 +110,7 @@ void complete_goal(Conjunction& goal, const Points& positives, std::span<const i
 template <typename Classifier, typename Density>
 std::optional<Conjunction> find_goal_symbols(const GoalClassifier<Classifier>& goal, const FactorSet& factors,
                                              const Vocabulary<Density>& vocabulary, const GoalConfig& config,
-                                             const GroundingConfig& grounding, SearchStats* stats = nullptr,
+                                             const GroundingConfig& grounding, GroundingStats* stats = nullptr,
                                              std::span<const int> start_symbols = {}) {
   const auto fs = factors.touching(goal.classifier.mask());
   auto scorer = [&](const Points& X) { return goal.classifier.probabilities(X); };

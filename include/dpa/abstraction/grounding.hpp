@@ -65,14 +65,14 @@ struct Conjunction {
   double score = 0;          // mean classifier probability over the assembled samples
 };
 
-struct SearchStats {
+struct GroundingStats {
   Index candidates = 0;  // candidate symbols before pruning
   Index pruned = 0;       // dropped before the product: by score, or for lack of support
   Index unsupported = 0;  // held in no context state (require_support)
   Index jointly_unsupported = 0;  // accepted conjunctions no context state satisfies (require_joint_support)
   Index scored = 0;  // conjunctions (full or partial) scored
   bool beam = false;  // the product exceeded the cap
-  void add(const SearchStats& o) {
+  void add(const GroundingStats& o) {
     candidates += o.candidates;
     pruned += o.pruned;
     unsupported += o.unsupported;
@@ -148,13 +148,13 @@ inline bool jointly_supported(std::span<const int> symbols, const std::vector<st
 template <typename Density, typename Scorer>
 std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const int> factor_ids, const FactorSet& factors,
                                            const Vocabulary<Density>& vocabulary, const Points& context, double accept,
-                                           const GroundingConfig& config, SearchStats* stats_out = nullptr,
+                                           const GroundingConfig& config, GroundingStats* stats_out = nullptr,
                                            std::span<const char> allowed = {}) {
   if (!allowed.empty() && allowed.size() != vocabulary.size())
     fail("find_conjunctions: {} symbol flags for a vocabulary of {} symbols", allowed.size(), vocabulary.size());
   (void)factors;
   if (context.cols() == 0) fail("find_conjunctions: no context states");
-  SearchStats stats;
+  GroundingStats stats;
   std::vector<Conjunction> out;
   const std::size_t F = factor_ids.size();
   if (F == 0) {

@@ -217,7 +217,7 @@ std::vector<GroundedAction> ground_partition(const Partition& partition, int par
                                              const std::vector<Effect<Density>>& effects,
                                              const std::vector<std::vector<int>>& add_lists, const FactorSet& factors,
                                              const Vocabulary<Density>& vocabulary, const Points& context,
-                                             const GroundingConfig& config, SearchStats* stats = nullptr,
+                                             const GroundingConfig& config, GroundingStats* stats = nullptr,
                                              const PartitionEvidence* evidence = nullptr) {
   if (effects.size() != partition.outcomes.size() || add_lists.size() != effects.size())
     fail("ground_partition: option {} partition {}: {} outcomes, {} effects, {} add lists", partition.option,

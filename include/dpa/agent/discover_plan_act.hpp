@@ -5,7 +5,6 @@
 #pragma once
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -28,6 +27,7 @@
 #include "dpa/core/dataset.hpp"
 #include "dpa/core/error.hpp"
 #include "dpa/core/random.hpp"
+#include "dpa/core/stopwatch.hpp"
 #include "dpa/core/types.hpp"
 #include "dpa/options/discovery.hpp"
 #include "dpa/options/explore.hpp"
@@ -194,13 +194,14 @@ struct BuilderClassifier<Builder> {
   using type = typename ModelClassifier<typename Builder::Model>::type;
 };
 
-class Stopwatch {
-public:
-  double seconds() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(); }
-
-private:
-  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
-};
+// The target classifier's contract, unless it is void (no SymbolicModel: already reported above).
+template <typename C>
+constexpr bool check_target_classifier() {
+  if constexpr (std::is_void_v<C>)
+    return true;
+  else
+    return check_probabilistic_classifier<C>();
+}
 
 }  // namespace detail
 
@@ -217,7 +218,7 @@ class DiscoverPlanActType {
                 "(the loop reads its symbols, actions and PPDDL); wrap AbstractionType to build one");
   static_assert(check_planner<Planner, planning::Task, planning::SearchBudget>());
   static_assert(check_goal_selector<GoalSelector, Experience>());
-  static_assert(check_probabilistic_classifier<TargetClassifier>());
+  static_assert(detail::check_target_classifier<TargetClassifier>());
 
 public:
   using Model = typename Abstraction::Model;
@@ -246,20 +247,20 @@ public:
   // same cycles. Sub-steps that only measure (the check runs) draw their own stream from it once,
   // so that changing check_runs does not change what the agent explores.
   CycleReport cycle(Rng& rng) {
-    detail::Stopwatch total;
+    Stopwatch total;
     CycleReport r;
     r.cycle = cycle_++;
     searches_out_of_time_ = 0;
     // 1. discover options after ω^EX.
     {
-      detail::Stopwatch w;
+      Stopwatch w;
       r.new_options = static_cast<std::size_t>(options::discover(env_, options_, config_.discovery, rng, plan_));
       r.options = options_.size();
       r.seconds.discover = w.seconds();
     }
     // 2. collect data after ω^EX, appended to everything so far (episode ids never repeat).
     {
-      detail::Stopwatch w;
+      Stopwatch w;
       if (!options_.empty()) {
         auto collect = config_.collect;
         collect.first_episode = episodes_;
@@ -269,7 +270,7 @@ public:
         r.new_transitions = data.transitions.size();
         r.seconds.collect = w.seconds();
         // Before the new data joins: how well the last model predicts it. Measures only (no draws).
-        detail::Stopwatch f;
+        Stopwatch f;
         if (model_) {
           r.fidelity = score_model(*model_, data.initiation, data.transitions, model_options_);
           r.reach = exploration_reach(*model_, stats);
@@ -289,10 +290,11 @@ public:
     std::optional<Model> previous = std::move(model_);
     model_.reset();
     {
-      detail::Stopwatch w;
+      Stopwatch w;
       try {
         if (transitions_.empty()) fail("no transition data yet");
         model_.emplace(abstraction_.build(initiation_, transitions_, rng, previous ? &*previous : nullptr));
+        model_->label_options(options_.names(env_));  // action names "option-3-go_left_interact-partition-0-5"
         model_options_ = static_cast<OptionId>(options_.size());
         r.model_built = true;
       } catch (const Error& e) {
@@ -310,7 +312,7 @@ public:
       domain_ = m.domain();
       // 4. a target and ω^EX to it.
       {
-        detail::Stopwatch w;
+        Stopwatch w;
         plan_target(m, rng, r);
         r.seconds.target = w.seconds();
       }
@@ -318,13 +320,13 @@ public:
       // loop's stream (the goal translation a stream of its own, derived from it).
       const std::uint64_t check_seed = rng();
       {
-        detail::Stopwatch w;
+        Stopwatch w;
         Rng goal_rng(splitmix64(check_seed));
         plan_task(m, r, goal_rng);
         r.seconds.task = w.seconds();
       }
       {
-        detail::Stopwatch w;
+        Stopwatch w;
         Rng check_rng(check_seed);
         check(m, r, check_rng);
         r.seconds.check = w.seconds();

@@ -68,7 +68,7 @@ struct Translation {
   Mask classifier_mask;      // the variables the classifier reads
   std::vector<int> factors;  // the factors searched
   std::vector<int> dropped_factors;  // left out: no symbol on them fits the target (see the config)
-  abstraction::SearchStats search;
+  abstraction::GroundingStats search;
 };
 
 namespace detail {
@@ -264,7 +264,7 @@ public:
       // symbol yet) would veto every conjunction; leave it out and ask for the rest of the target.
       std::vector<int> kept;
       for (int f : out.factors) {
-        abstraction::SearchStats one;
+        abstraction::GroundingStats one;
         const std::vector<int> single{f};
         abstraction::find_conjunctions(scorer, single, factors, model.vocabulary(), context, 1.0, config_.search, &one,
                                        allowed);

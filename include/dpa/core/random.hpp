@@ -24,6 +24,10 @@ inline std::uint64_t splitmix64(std::uint64_t x) {
   return x ^ (x >> 31);
 }
 
+// Two families of draws. These first ones are the learners' and the planner's simulation's, the ones
+// after them the options', agent's and Treasure Game's. Both are fixed algorithms, so each gives the
+// same stream everywhere; they stay apart because every recorded result depends on its layer's draws.
+
 // A double uniform in [0, 1) from the top 53 bits of one draw.
 inline double uniform01(Rng& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
 

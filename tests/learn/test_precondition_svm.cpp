@@ -1,4 +1,4 @@
-#include <dpa/learn/feature_selection.hpp>
+#include <dpa/learn/precondition_svm.hpp>
 
 #include <cmath>
 #include <random>
