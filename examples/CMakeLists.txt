@@ -86,6 +86,10 @@ if(DPA_BUILD_TESTS)
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game>
                    -DGRID=${CMAKE_CURRENT_SOURCE_DIR}/results/require-support-domains-1-2/grid.txt -DARGS=--reference-rules
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_settings.cmake)
+  # experiment --maps: a user's map is a world of its own, and a changed map is another grid.
+  add_test(NAME "examples: treasure_game experiment --maps runs a map file as its own world and refuses it once changed"
+           COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game> -DMAP=${CMAKE_CURRENT_SOURCE_DIR}/maps/domain1.map
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/map-grid -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_maps.cmake)
   # The summary's outcome table classifies every complete trial once.
   add_test(NAME "examples: treasure_game experiment summary classifies each trial's outcome"
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/outcomes

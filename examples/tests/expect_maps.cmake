@@ -1,0 +1,33 @@
+# experiment --maps: a user's map runs as the world "map-<name>" in place of the built-in domains, its
+# hash is part of the grid's identity, and the same folder refuses the grid once the map has changed.
+#   cmake -DPROGRAM=... -DMAP=examples/maps/domain1.map -DOUT=folder -P expect_maps.cmake
+file(REMOVE_RECURSE "${OUT}")
+file(MAKE_DIRECTORY "${OUT}")
+configure_file("${MAP}" "${OUT}/user.map" COPYONLY)
+set(args experiment --maps "${OUT}/user.map" --strategies AB --trials 1 --cycles 1 --threads 1 --out "${OUT}/grid")
+execute_process(COMMAND "${PROGRAM}" ${args} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "the map grid failed (exit ${rc}):\n${out}${err}")
+endif()
+file(STRINGS "${OUT}/grid/results.csv" rows)
+list(LENGTH rows n)
+list(GET rows 1 row)
+if(NOT n EQUAL 2 OR NOT row MATCHES "^map-[A-Za-z0-9_-]+,AB,0,")
+  message(FATAL_ERROR "expected one row of the map's world and no built-in domain, got:\n${rows}")
+endif()
+file(STRINGS "${OUT}/grid/grid.txt" settings REGEX "^settings: ")
+if(NOT settings MATCHES " maps=map-[A-Za-z0-9_-]+:[0-9a-f]+$")
+  message(FATAL_ERROR "grid.txt does not name the map and its hash: ${settings}")
+endif()
+# A changed map is another world: the folder of the first one is not resumed with it.
+file(READ "${OUT}/user.map" before)
+string(REGEX REPLACE "(lever [0-9]+ [0-9]+) down" "\\1 up" text "${before}")  # a lever starts up instead
+if(text STREQUAL before)
+  message(FATAL_ERROR "${MAP}: this test needs a map with a lever that starts down")
+endif()
+file(WRITE "${OUT}/user.map" "${text}")
+execute_process(COMMAND "${PROGRAM}" ${args} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(rc EQUAL 0)
+  message(FATAL_ERROR "the grid of a changed map was resumed in the first map's folder:\n${out}${err}")
+endif()
+message(STATUS "map grid as expected; the changed map refused: ${err}")
