@@ -142,13 +142,7 @@ using Loop = dpa::agent::DiscoverPlanActType<dpa::test::SwitchCorridor, KnnAbstr
 }  // namespace
 
 TEST_CASE("The loop scores each cycle's model on the next cycle's data; a deterministic world is predicted", "[fidelity]") {
-  dpa::agent::DiscoverPlanActConfig c;
-  c.discovery.steps = 30;
-  c.collect.episodes = 4;
-  c.collect.steps = 20;
-  c.target_attempts = 5;
-  c.check_runs = 5;
-  c.replan_runs = 5;
+  const auto c = dpa::test::small_loop_config();
   dpa::test::KnnClassifier target;
   target.k = 1;
   Loop loop(dpa::test::SwitchCorridor{}, KnnAbstraction{}, dpa::planning::DeterminizedAStar{},
