@@ -751,10 +751,11 @@ int experiment_command(const ExperimentArgs& args) {
     const int domain = run.domain.starts_with("domain") ? domain_number(run.domain) : 0;
     dpa::Rng rng(run.seed);
     with_loop(run.strategy, Game(worlds[run.domain]), protocol, protocol.steps_for(domain), [&](auto& loop) {
-      loop.run(run.cycles, rng, [&](const CycleReport& r) {
+      // A killed trial resumes at its next cycle from the checkpoint the runner keeps.
+      dpa::agent::run_checkpointed(loop, rng, run.cycles, sink, [&](const CycleReport& r) {
         auto rec = sink.record();
         fill(rec, r);
-        return sink.report(r.cycle, rec);
+        return rec;
       });
     });
   };

@@ -27,6 +27,7 @@
 #include "dpa/abstraction/partition.hpp"
 #include "dpa/abstraction/precondition.hpp"
 #include "dpa/abstraction/symbols.hpp"
+#include "dpa/core/archive.hpp"
 #include "dpa/core/concepts.hpp"
 #include "dpa/core/dataset.hpp"
 #include "dpa/core/error.hpp"
@@ -93,6 +94,13 @@ struct BuildReport {
   int preconditions_reused = 0;                 // fitted with the previous build's settings
   int preconditions_kept = 0;                   // the previous build's, unchanged (keep_agreement)
   bool goal_found = false;
+
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(seconds.partition, seconds.precondition, seconds.effect, seconds.symbols, seconds.operators, seconds.goal,
+       seconds.total, partition, grounding, goal, partitions_without_actions, partitions_with_beam, preconditions_reused,
+       preconditions_kept, goal_found);
+  }
 };
 
 // A hash of transition rows [begin, end) (option, start and next state bits), continued from `h`:
@@ -259,6 +267,32 @@ public:
     return problem(start_symbols_, goal_->symbols);
   }
 
+  // Saves or restores the whole model (core/archive.hpp); fitted classifiers and densities are
+  // restored into copies of the prototypes (the abstraction's, which carry the program's settings).
+  template <typename Archive>
+  void serialize(Archive& ar, const Classifier& classifier, const Density& density) {
+    ar(state_dim_, transitions_seen_, initiation_seen_, transitions_hash_, initiation_hash_, domain_name_, option_names_,
+       option_labels_, partitions_);
+    std::size_t n = preconditions_.size();
+    ar(n);
+    if constexpr (Archive::loading) {
+      if (n != partitions_.size()) ar.corrupt("a model with more or fewer preconditions than partitions");
+      preconditions_.assign(n, Precondition<Classifier>{});
+      effects_.assign(n, {});
+    }
+    for (auto& p : preconditions_) p.serialize(ar, classifier);
+    const Effect<Density> effect_prototype{{}, density, 0, 0, 0};
+    for (auto& e : effects_) serialize_from_prototype(ar, e, effect_prototype);
+    ar(add_lists_, factors_);
+    vocabulary_.serialize(ar, density);
+    ar(start_symbols_, goal_, actions_, report_);
+    if constexpr (Archive::loading) {
+      for (const auto& a : actions_)
+        if (a.partition < 0 || static_cast<std::size_t>(a.partition) >= partitions_.size())
+          ar.corrupt("an action of a partition the model does not have");
+    }
+  }
+
 private:
   template <typename C, typename D, typename K>
   friend class AbstractionType;
@@ -350,6 +384,21 @@ public:
   }
 
   const AbstractionConfig& config() const { return config_; }
+
+  // Checkpoints (core/concepts.hpp, ModelBuilderCheckpoints): a built model saved with its fitted
+  // classifiers and densities, and restored into copies of this abstraction's prototypes.
+  void save_model(const Model& m, ArchiveWriter& ar) const
+    requires Serializable<Classifier> && Serializable<Density>
+  {
+    const_cast<Model&>(m).serialize(ar, classifier_, density_);  // writing reads the model only
+  }
+  Model restore_model(ArchiveReader& ar) const
+    requires Serializable<Classifier> && Serializable<Density>
+  {
+    Model m;
+    m.serialize(ar, classifier_, density_);
+    return m;
+  }
 
   // Runs every stage. One draw from `rng` seeds per-task streams (stage, task index), so that the
   // model, and the PPDDL text, depend on the seed only, never on the thread count.

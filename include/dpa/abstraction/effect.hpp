@@ -24,6 +24,11 @@ struct Effect {
   double probability;  // empirical frequency within its partition
   double reward;       // mean of the reward column over the outcome's rows
   Index rows;          // how many transitions support it
+
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(mask, density, probability, reward, rows);
+  }
 };
 
 template <typename Density>

@@ -76,6 +76,11 @@ public:
     return out;
   }
 
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(factors_, of_variable_);
+  }
+
 private:
   std::vector<Mask> factors_;
   std::vector<int> of_variable_;

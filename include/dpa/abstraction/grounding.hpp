@@ -63,6 +63,10 @@ struct GroundingConfig {
 struct Conjunction {
   std::vector<int> symbols;  // one symbol id per factor searched, in factor order
   double score = 0;          // mean classifier probability over the assembled samples
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(symbols, score);
+  }
 };
 
 struct GroundingStats {
@@ -72,6 +76,10 @@ struct GroundingStats {
   Index jointly_unsupported = 0;  // accepted conjunctions no context state satisfies (require_joint_support)
   Index scored = 0;  // conjunctions (full or partial) scored
   bool beam = false;  // the product exceeded the cap
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(candidates, pruned, unsupported, jointly_unsupported, scored, beam);
+  }
   void add(const GroundingStats& o) {
     candidates += o.candidates;
     pruned += o.pruned;

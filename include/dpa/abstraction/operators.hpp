@@ -30,6 +30,10 @@ struct GroundedOutcome {
   std::vector<int> del;    // symbol ids, ascending
   std::optional<double> reward;
   bool failure() const { return outcome < 0; }
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(outcome, probability, add, del, reward);
+  }
 };
 
 struct GroundedAction {
@@ -40,6 +44,10 @@ struct GroundedAction {
   std::vector<int> precondition;  // symbol ids, factor order (notfailed is implied)
   double score = 1;               // the classifier's mean probability on the precondition's samples
   std::vector<GroundedOutcome> outcomes;  // the failure outcome first, when present
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(id, option, partition, partition_in_option, precondition, score, outcomes);
+  }
 };
 
 // The add and delete lists of outcome `effect` for an action whose precondition names `pre_symbols`

@@ -54,12 +54,21 @@ struct PartitionConfig {
 struct PartitionOutcome {
   Mask mask;
   std::vector<Index> rows;
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(mask, rows);
+  }
 };
 
 struct Partition {
   OptionId option = 0;
   int index = 0;  // position among the option's partitions
   std::vector<PartitionOutcome> outcomes;
+
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(option, index, outcomes);
+  }
 
   Index size() const {
     Index n = 0;
@@ -89,6 +98,11 @@ struct PartitionStats {
   Index tiny_pieces = 0;         // pieces below min_cluster_size or without a start-state cluster ...
   Index tiny_attached = 0;       // ... of which joined the nearest partition
   Index effect_splits = 0;       // effect clusters cut by start region (split_gap)
+
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(empty_mask_rows, noise_rows, noise_attached, noise_grouped, noise_dropped, tiny_pieces, tiny_attached, effect_splits);
+  }
 
   void add(const PartitionStats& o) {
     empty_mask_rows += o.empty_mask_rows;

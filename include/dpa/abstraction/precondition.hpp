@@ -163,6 +163,18 @@ public:
     if (!classifier_) return 1.0;
     return classifier_->probability(State(state));
   }
+  // Saves or restores it; a classifier is restored into a copy of `prototype` (core/archive.hpp).
+  template <typename Archive>
+  void serialize(Archive& ar, const Classifier& prototype) {
+    bool fitted = classifier_.has_value();
+    ar(fitted);
+    if constexpr (Archive::loading) {
+      if (fitted) classifier_.emplace(prototype);
+      else classifier_.reset();
+    }
+    if (fitted) ar(*classifier_);
+    ar(mask_, positives_, negatives_, searched_positives_, searched_negatives_, reused_, kept_);
+  }
   Eigen::VectorXd probabilities(const Points& states) const {
     if (!classifier_) return Eigen::VectorXd::Ones(states.cols());
     Eigen::VectorXd p = classifier_->probabilities(states);

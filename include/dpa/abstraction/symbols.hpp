@@ -15,6 +15,7 @@
 #include "dpa/abstraction/common.hpp"
 #include "dpa/abstraction/effect.hpp"
 #include "dpa/abstraction/factors.hpp"
+#include "dpa/core/archive.hpp"
 #include "dpa/core/concepts.hpp"
 #include "dpa/core/error.hpp"
 #include "dpa/core/types.hpp"
@@ -63,6 +64,13 @@ public:
     // region holding (nearly) all of the symbol's mass.
     const Eigen::VectorXd ld = density_.log_density(samples_);
     floor_ = ld.minCoeff();
+  }
+
+  // An empty symbol over a copy of `prototype`, for restoring one (serialize).
+  explicit Symbol(Density prototype) : factor_(-1), density_(std::move(prototype)) {}
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(id_, factor_, variables_, density_, samples_, mean_, lo_, hi_, floor_, start_, support_);
   }
 
   int id() const { return id_; }
@@ -164,6 +172,14 @@ public:
     candidate.start_ = start;
     symbols_.push_back(std::move(candidate));
     return symbols_.back().id_;
+  }
+
+  // Saves or restores the symbols; their densities are restored into copies of `prototype`.
+  template <typename Archive>
+  void serialize(Archive& ar, const Density& prototype) {
+    serialize_from_prototype(ar, symbols_, Symbol<Density>(prototype));
+    for (std::size_t k = 0; k < symbols_.size(); ++k)
+      if (symbols_[k].id_ != static_cast<int>(k)) fail("Vocabulary: restored symbol {} has id {}", k, symbols_[k].id_);
   }
 
   std::size_t size() const { return symbols_.size(); }

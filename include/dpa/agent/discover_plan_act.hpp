@@ -23,6 +23,7 @@
 #include "dpa/agent/goal_selector.hpp"
 #include "dpa/agent/plan_trace.hpp"
 #include "dpa/agent/state_to_symbols.hpp"
+#include "dpa/core/archive.hpp"
 #include "dpa/core/concepts.hpp"
 #include "dpa/core/dataset.hpp"
 #include "dpa/core/error.hpp"
@@ -380,6 +381,47 @@ public:
   const DiscoverPlanActConfig& config() const { return config_; }
   int cycles_done() const { return cycle_; }
 
+  // Checkpoints (core/concepts.hpp): everything the next cycle depends on, so that a loop restored
+  // into one constructed alike goes on exactly as this one would. The policies' own settings and the
+  // loop's configuration are the constructor's; the last cycle's compiled task is not kept (each
+  // cycle compiles its own). The caller saves its Rng beside.
+  static constexpr bool checkpointable = Serializable<Environment> && Serializable<Planner> &&
+                                         Serializable<GoalSelector> && ModelBuilderCheckpoints<Abstraction>;
+  void save_checkpoint(ArchiveWriter& ar) const
+    requires checkpointable
+  {
+    ar(std::string(checkpoint_tag), env_, planner_, selector_, options_, initiation_, transitions_);
+    ar(model_.has_value());
+    if (model_) abstraction_.save_model(*model_, ar);
+    save_problem(ar, target_problem_);
+    save_problem(ar, task_problem_);
+    ar(task_goal_symbols_, plan_, target_symbols_, target_distance_, model_options_, task_plan_, episodes_, cycle_);
+  }
+  void restore_checkpoint(ArchiveReader& ar)
+    requires checkpointable
+  {
+    std::string tag;
+    ar(tag);
+    if (tag != checkpoint_tag) ar.corrupt(fmt::format("not a loop checkpoint: it starts with '{}'", excerpt(tag, 40)));
+    ar(env_, planner_, selector_, options_, initiation_, transitions_);
+    if (initiation_.state_dim() != env_.state_dim() || transitions_.state_dim() != env_.state_dim())
+      ar.corrupt(fmt::format("data of dimension {} for an environment of dimension {}", transitions_.state_dim(),
+                             env_.state_dim()));
+    bool has_model = false;
+    ar(has_model);
+    model_.reset();
+    if (has_model) model_.emplace(abstraction_.restore_model(ar));
+    domain_.reset();
+    if (model_) domain_ = model_->domain();
+    restore_problem(ar, target_problem_);
+    restore_problem(ar, task_problem_);
+    task_.reset();
+    task_plan_bits_.reset();
+    ar(task_goal_symbols_, plan_, target_symbols_, target_distance_, model_options_, task_plan_, episodes_, cycle_);
+    for (OptionId o : plan_)
+      if (o < 0 || static_cast<std::size_t>(o) >= options_.size()) ar.corrupt("an exploration plan of unknown options");
+  }
+
   std::vector<std::string> names_of(const std::vector<OptionId>& plan) const {
     std::vector<std::string> out;
     for (OptionId id : plan) out.push_back(options_.at(id).name(env_));
@@ -611,6 +653,25 @@ private:
       if (options::can_execute(env_, option)) options::run(env_, option, rng, config_.collect.max_steps, nullptr, nullptr);
     }
     return env_.goal_reached();
+  }
+
+  static constexpr const char* checkpoint_tag = "dpa::DiscoverPlanAct checkpoint 1";
+  template <typename Archive>
+  static void serialize_problem(Archive& ar, ppddl::Problem& p) {
+    ar(p.name, p.domain, p.init);
+    if constexpr (Archive::loading) p.goal.assign(ar.count(), {});
+    else ar.count(p.goal.size());
+    for (auto& l : p.goal) ar(l.predicate, l.positive);
+  }
+  static void save_problem(ArchiveWriter& ar, const std::optional<ppddl::Problem>& p) {
+    ar(p.has_value());
+    if (p) serialize_problem(ar, const_cast<ppddl::Problem&>(*p));
+  }
+  static void restore_problem(ArchiveReader& ar, std::optional<ppddl::Problem>& p) {
+    bool present = false;
+    ar(present);
+    p.reset();
+    if (present) serialize_problem(ar, p.emplace());
   }
 
   Environment env_;

@@ -7,8 +7,10 @@
 //   experiment/results.hpp  CycleRecord, Results (CSV), read_results, merge_results
 //   experiment/runner.hpp   run_grid, CycleSink, RunnerConfig, RunnerSummary
 //   experiment/summary.hpp  wilson_interval, summarize
+//   experiment/checkpoint.hpp  run_checkpointed: a loop's trial that resumes at its last cycle
 #pragma once
 
+#include "dpa/agent/experiment/checkpoint.hpp"
 #include "dpa/agent/experiment/grid.hpp"
 #include "dpa/agent/experiment/results.hpp"
 #include "dpa/agent/experiment/runner.hpp"

@@ -73,6 +73,9 @@ inline State origin_of(const Experience& e) {
 // AB: the baseline random walk. No target, so no ω^EX and every cycle explores from the reset state.
 struct ActionBabbling {
   std::optional<State> select(const Experience&, Rng&) const { return std::nullopt; }
+  // Nothing to save between cycles (checkpoints, core/archive.hpp): it keeps no state of its own.
+  template <typename Archive>
+  void serialize(Archive&) {}
 };
 
 // GB: a visited state drawn uniformly (the published driver: one transition row, its start state).
@@ -84,6 +87,9 @@ class GoalBabbling {
 public:
   explicit GoalBabbling(GoalBabblingConfig config = {}) : config_(config) {}
   const GoalBabblingConfig& config() const { return config_; }
+  // Nothing to save between cycles (checkpoints, core/archive.hpp): it keeps no state of its own.
+  template <typename Archive>
+  void serialize(Archive&) {}
 
   std::optional<State> select(const Experience& e, Rng& rng) const {
     const Index n = detail::visited_count(e.transitions, config_.visited);
@@ -116,6 +122,9 @@ public:
       fail("DistanceGoalBabbling: sigma {} must be finite and >= 0", config_.sigma);
   }
   const DistanceGoalBabblingConfig& config() const { return config_; }
+  // Nothing to save between cycles (checkpoints, core/archive.hpp): it keeps no state of its own.
+  template <typename Archive>
+  void serialize(Archive&) {}
 
   std::optional<State> select(const Experience& e, Rng& rng) const {
     const auto& t = e.transitions;
@@ -193,6 +202,12 @@ public:
     }
     const Index pick = rows[static_cast<std::size_t>(uniform_below(rng, rows.size()))];
     return State(t.next_state(pick));
+  }
+
+  // Saves or restores the symbols tried in the current cycle (checkpoints, core/archive.hpp).
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(data_size_, tried_);
   }
 
 private:

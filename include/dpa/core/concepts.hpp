@@ -28,6 +28,7 @@
 #include <string>
 #include <vector>
 
+#include "dpa/core/archive.hpp"
 #include "dpa/core/dataset.hpp"
 #include "dpa/core/types.hpp"
 
@@ -311,6 +312,27 @@ concept ModelBuilder = std::move_constructible<A> && requires { typename A::Mode
                                 const typename A::Model* previous) {
                          { a.build(i, t, rng, previous) } -> std::same_as<typename A::Model>;
                        };
+
+// ---------------------------------------------------------------------------------------------
+// Optional: checkpoints, so that an experiment resumes a killed trial at its last cycle
+// (agent/experiment/checkpoint.hpp). The loop checkpoints (DiscoverPlanActType::checkpointable)
+// when its environment, planner and goal selector are Serializable (core/archive.hpp: one member
+// template serialize(Archive&) that saves and restores the state a later cycle depends on; empty for
+// a stateless policy) and its builder is a ModelBuilderCheckpoints:
+//
+//   void save_model(const Model&, ArchiveWriter&) const
+//   Model restore_model(ArchiveReader&) const
+//
+// AbstractionType is one when its classifier and density are Serializable (every built-in policy
+// is; a fitted policy is restored into a copy of the prototype, so only what fit() learned needs
+// saving). Without these hooks everything still works, and a resumed trial recomputes its cycles.
+// ---------------------------------------------------------------------------------------------
+template <typename A>
+concept ModelBuilderCheckpoints = requires { typename A::Model; } &&
+                                  requires(const A& a, const typename A::Model& m, ArchiveWriter& w, ArchiveReader& r) {
+                                    a.save_model(m, w);
+                                    { a.restore_model(r) } -> std::same_as<typename A::Model>;
+                                  };
 
 template <typename A>
 constexpr bool check_model_builder() {

@@ -73,6 +73,21 @@ inline void check_option(OptionId option, const char* what) {
 // Rows grouped by option id, kept up to date on append.
 class RowsByOption {
 public:
+  RowsByOption() = default;
+  // A copy must not remember the original's last list (it would append to the original's rows).
+  RowsByOption(const RowsByOption& o) : rows_(o.rows_) {}
+  RowsByOption(RowsByOption&& o) noexcept : rows_(std::move(o.rows_)), last_(o.last_), last_option_(o.last_option_) {
+    o.last_ = nullptr;
+  }
+  RowsByOption& operator=(const RowsByOption& o) {
+    if (this != &o) rows_ = o.rows_, last_ = nullptr;
+    return *this;
+  }
+  RowsByOption& operator=(RowsByOption&& o) noexcept {
+    if (this != &o) rows_ = std::move(o.rows_), last_ = o.last_, last_option_ = o.last_option_, o.last_ = nullptr;
+    return *this;
+  }
+
   void add(OptionId option, Index row) {
     // Rows usually arrive in runs of few distinct options: remember the last one to skip the lookup.
     if (!last_ || last_option_ != option) {
@@ -167,6 +182,38 @@ public:
   std::span<const Index> rows_of(OptionId option) const { return by_option_.rows(option); }
   // The distinct option ids present, ascending.
   std::vector<OptionId> option_ids() const { return by_option_.ids(); }
+
+  // Saves or restores every row (core/archive.hpp). Rows come in runs asking about one state for
+  // many options, so a state is written once per run.
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    Index dim = state_dim(), rows = size();
+    ar(dim, rows, options_, feasible_);
+    if constexpr (Archive::loading) {
+      if (dim < 0 || rows < 0 || options_.size() != static_cast<std::size_t>(rows) || feasible_.size() != options_.size())
+        ar.corrupt("initiation rows of inconsistent sizes");
+      const auto options = std::move(options_);
+      const auto feasible = std::move(feasible_);
+      *this = InitiationData(dim);
+      reserve(rows);
+      State s(dim);
+      for (Index r = 0; r < rows; ++r) {
+        bool fresh = false;
+        ar(fresh);
+        if (fresh || r == 0) ar.raw(s.data(), sizeof(Scalar) * static_cast<std::size_t>(dim));
+        append(s, options[static_cast<std::size_t>(r)], feasible[static_cast<std::size_t>(r)] != 0);
+      }
+    } else {
+      for (Index r = 0; r < rows; ++r) {
+        const bool fresh = r == 0 || state(r) != state(r - 1);
+        ar(fresh);
+        if (fresh) {
+          const State s = state(r);
+          ar.raw(s.data(), sizeof(Scalar) * static_cast<std::size_t>(dim));
+        }
+      }
+    }
+  }
 
 private:
   detail::ColumnStore states_;
@@ -295,6 +342,42 @@ public:
   // The reset state of each episode, one per column, in episode order.
   PointsView initial_states() const { return initial_states_.all(); }
   std::span<const std::int64_t> initial_state_episodes() const { return initial_episode_ids_; }
+
+  // Saves or restores every row and reset state (core/archive.hpp); restoring appends them again,
+  // so the masks and the per-option index are recomputed as they were.
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    Index dim = state_dim();
+    Scalar tolerance = tolerance_;
+    Points starts = states(), ends = next_states(), initial = initial_states();
+    ar(dim, tolerance, starts, ends, options_, rewards_, episodes_, done_, goal_, next_offsets_, next_values_, initial,
+       initial_episode_ids_, initial_first_rows_);
+    if constexpr (Archive::loading) {
+      const auto n = static_cast<std::size_t>(starts.cols());
+      if (starts.rows() != dim || ends.rows() != dim || ends.cols() != starts.cols() || options_.size() != n ||
+          rewards_.size() != n || episodes_.size() != n || done_.size() != n || goal_.size() != n ||
+          next_offsets_.size() != n + 1 || next_offsets_.back() != next_values_.size() ||
+          initial.cols() != static_cast<Index>(initial_episode_ids_.size()) ||
+          initial_first_rows_.size() != initial_episode_ids_.size() || (initial.cols() && initial.rows() != dim))
+        ar.corrupt("transition rows of inconsistent sizes");
+      TransitionData t(dim, tolerance);
+      t.reserve(static_cast<Index>(n));
+      std::size_t k = 0;
+      auto replay_initial_states_up_to = [&](std::size_t row) {
+        for (; k < initial_first_rows_.size() && static_cast<std::size_t>(initial_first_rows_[k]) <= row; ++k)
+          t.begin_episode(initial_episode_ids_[k], initial.col(static_cast<Index>(k)));
+      };
+      for (std::size_t i = 0; i < n; ++i) {
+        replay_initial_states_up_to(i);
+        if (next_offsets_[i] > next_offsets_[i + 1]) ar.corrupt("transition rows of inconsistent sizes");
+        const std::span<const OptionId> next(next_values_.data() + next_offsets_[i], next_offsets_[i + 1] - next_offsets_[i]);
+        t.append(options_[i], starts.col(static_cast<Index>(i)), ends.col(static_cast<Index>(i)), rewards_[i], episodes_[i],
+                 done_[i] != 0, goal_[i] != 0, next);
+      }
+      replay_initial_states_up_to(n);
+      *this = std::move(t);
+    }
+  }
 
 private:
   static std::size_t u(Index i) { return static_cast<std::size_t>(i); }

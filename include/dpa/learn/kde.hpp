@@ -50,6 +50,17 @@ public:
     }
   }
 
+  // Saves or restores the configuration, the points and the bandwidth (core/archive.hpp).
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(config_.method, config_.bandwidth, config_.grid, config_.folds, config_.floor, points_, h_, at_edge_, cv_scores_);
+    if constexpr (Archive::loading) {
+      if (h_ > 0 && (points_.cols() == 0 || !(std::isfinite(h_)) || !points_.allFinite()))
+        fail("GaussianKde: restored bandwidth {} with {} x {} points", h_, points_.rows(), points_.cols());
+      if (h_ > 0) index_ = detail::SweepIndex(points_);
+    }
+  }
+
   // A KDE over given points with a given bandwidth, without any fitting.
   static GaussianKde from_points(Points points, double bandwidth) {
     if (points.cols() == 0 || points.rows() == 0) fail("GaussianKde::from_points: points are empty ({} x {})", points.rows(), points.cols());

@@ -287,6 +287,13 @@ public:
 
   const PreconditionSvmConfig& config() const { return config_; }
 
+  // Saves or restores what a fit learned; the configuration is the prototype's (restore into a copy of it).
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(dim_, features_, conflicts_.conflict_cells, conflicts_.conflict_points, conflicts_.added, c_, gamma_, cv_score_);
+    ar(seconds_.select, seconds_.conflicts, seconds_.tune, seconds_.final, svm_);
+  }
+
   // Wall seconds of the last fit's phases, for profiling the precondition stage.
   struct FitSeconds {
     double select = 0, conflicts = 0, tune = 0, final = 0;

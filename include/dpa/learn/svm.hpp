@@ -97,6 +97,20 @@ public:
     }
   }
 
+  // Saves or restores the fitted model and its configuration (core/archive.hpp).
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(config_.c, config_.gamma, config_.kernel, config_.balanced, config_.positive_weight, config_.negative_weight,
+       config_.tolerance, config_.probability, config_.platt_folds, config_.shrinking, config_.cache_mb);
+    ar(dim_, support_, support_indices_, coef_, sv_sq_, rho_, a_, b_, c_pos_, c_neg_, has_probability_, iterations_);
+    if constexpr (Archive::loading) {
+      detail::check_svm_config(config_, "RbfSvm (restored)");
+      if (support_.cols() != coef_.size() || sv_sq_.size() != coef_.size() || (coef_.size() && support_.rows() != dim_))
+        fail("RbfSvm: restored {} support vectors of dimension {} with {} coefficients for dimension {}", support_.cols(),
+             support_.rows(), coef_.size(), dim_);
+    }
+  }
+
   // Installs a model trained elsewhere (model selection trains on a shared kernel cache).
   void set_model(const Points& X, const detail::SubModel& m, double c_pos, double c_neg) {
     dim_ = X.rows();

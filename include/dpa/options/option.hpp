@@ -25,6 +25,10 @@ struct Option {
   std::optional<int> terminator{};  // a_t; nullopt is the paper's {}
 
   friend bool operator==(const Option&, const Option&) = default;
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(primitive, terminator);
+  }
 
   // The paper's spelling: "(go_left,go_up)", "(interact,{})".
   template <typename Env>
@@ -75,6 +79,11 @@ public:
     std::vector<std::string> out;
     for (const auto& o : options_) out.push_back(o.name(env));
     return out;
+  }
+
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(options_);
   }
 
 private:

@@ -114,6 +114,9 @@ public:
   const SearchConfig& config() const { return config_; }
   // The statistics of the last solve, also when it returned no plan.
   const SearchStats& last_stats() const { return stats_; }
+  // Nothing to save between cycles (checkpoints): a search depends only on its task, start and budget.
+  template <typename Archive>
+  void serialize(Archive&) {}
 
   std::optional<Plan> solve(const Task& task, const SearchBudget& budget) { return solve_from(task, task.init, budget); }
 

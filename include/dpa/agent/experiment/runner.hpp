@@ -11,12 +11,14 @@
 #include <filesystem>
 #include <functional>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include <fmt/format.h>
 
+#include "dpa/core/archive.hpp"
 #include "dpa/core/error.hpp"
 #include "dpa/core/parallel.hpp"
 #include "dpa/agent/experiment/grid.hpp"
@@ -65,18 +67,35 @@ static_assert(std::atomic<bool>::is_always_lock_free, "the SIGINT flag must be l
 
 }  // namespace detail
 
+// A trial's state after one of its cycles, as the trial saved it (agent/experiment/checkpoint.hpp).
+struct TrialCheckpoint {
+  int cycle = -1;
+  std::string state;
+};
+
 // Where a trial sends its cycles. report() returns false when the runner wants the trial to stop
-// (Ctrl-C, a stop request, another trial's failure): the trial should return promptly.
+// (Ctrl-C, a stop request, another trial's failure): the trial should return promptly. A trial that
+// can save its state passes it with each row; the runner writes it before the row, and a resumed
+// trial finds it in resume() and goes on at the cycle after it (otherwise it starts at cycle 0).
 class CycleSink {
 public:
-  CycleSink(std::function<bool(int, const CycleRecord&)> report, const std::vector<std::string>& columns)
-      : report_(std::move(report)), columns_(&columns) {}
+  using Report = std::function<bool(int, const CycleRecord&, const std::string*)>;
+  CycleSink(Report report, const std::vector<std::string>& columns, std::optional<TrialCheckpoint> resume = {},
+            bool checkpoints = false)
+      : report_(std::move(report)), columns_(&columns), resume_(std::move(resume)), checkpoints_(checkpoints) {}
   CycleRecord record() const { return CycleRecord(*columns_); }
-  bool report(int cycle, const CycleRecord& record) { return report_(cycle, record); }
+  bool report(int cycle, const CycleRecord& record) { return report_(cycle, record, nullptr); }
+  bool report(int cycle, const CycleRecord& record, const std::string& state) { return report_(cycle, record, &state); }
+  // Whether the runner keeps checkpoints (RunnerConfig::checkpoints): without, a trial need not save its state.
+  bool checkpoints() const { return checkpoints_; }
+  // The state saved after the trial's last checkpointed cycle, when the run resumes from one.
+  const std::optional<TrialCheckpoint>& resume() const { return resume_; }
 
 private:
-  std::function<bool(int, const CycleRecord&)> report_;
+  Report report_;
   const std::vector<std::string>* columns_;
+  std::optional<TrialCheckpoint> resume_;
+  bool checkpoints_;
 };
 
 struct RunnerConfig {
@@ -91,7 +110,58 @@ struct RunnerConfig {
   std::function<void(const Run&, int cycle)> on_cycle{};
   // Called once before the runs start with the rows already done for this shard (resume).
   std::function<void(long long rows_done, long long rows_total)> on_start{};
+  // Keep each trial's last checkpoint in <out>/checkpoints/ (removed when the trial completes), so
+  // that a killed trial resumes at its next cycle instead of cycle 0.
+  bool checkpoints = true;
+  // Called after a cycle's checkpoint is written and before its row (tests stop a trial there).
+  std::function<void(const Run&, int cycle)> after_checkpoint{};
 };
+
+namespace detail {
+
+inline constexpr const char* checkpoint_tag = "dpa experiment checkpoint 1";
+
+inline std::filesystem::path checkpoint_path(const std::filesystem::path& out, const Run& run) {
+  return out / "checkpoints" / fmt::format("{}-{}-trial{}.bin", run.domain, run.strategy, run.trial);
+}
+
+// A checkpoint file: what grid and run it belongs to, the cycle, that cycle's row and the trial's state.
+inline std::string checkpoint_file(const Grid& grid, const Run& run, int cycle, const std::vector<std::string>& row,
+                                   const std::string& state) {
+  ArchiveWriter ar;
+  ar(std::string(checkpoint_tag), fnv1a64(grid.describe()), run.domain, run.strategy, run.trial, run.seed, cycle, row,
+     state);
+  return ar.take();
+}
+
+struct CheckpointFile {
+  int cycle = -1;
+  std::vector<std::string> row;
+  std::string state;
+};
+
+inline CheckpointFile read_checkpoint_file(const std::filesystem::path& path, const Grid& grid, const Run& run) {
+  const std::string bytes = read_text(path);
+  ArchiveReader ar(bytes, path.string());
+  std::string tag, domain, strategy;
+  std::uint64_t grid_hash = 0, seed = 0;
+  int trial = -1;
+  CheckpointFile f;
+  ar(tag);
+  if (tag != checkpoint_tag) ar.corrupt("not a dpa experiment checkpoint");
+  ar(grid_hash, domain, strategy, trial, seed, f.cycle, f.row, f.state);
+  if (!ar.done()) ar.corrupt("bytes after the end");
+  if (grid_hash != fnv1a64(grid.describe()) || domain != run.domain || strategy != run.strategy || trial != run.trial ||
+      seed != run.seed)
+    fail("{}: a checkpoint of another grid or run (domain {} strategy {} trial {}); delete it to recompute that trial",
+         path.string(), domain, strategy, trial);
+  if (f.cycle < 0 || f.cycle >= grid.cycles || f.row.size() != grid.columns.size())
+    ar.corrupt(fmt::format("cycle {} with {} values for a grid of {} cycles and {} columns", f.cycle, f.row.size(),
+                           grid.cycles, grid.columns.size()));
+  return f;
+}
+
+}  // namespace detail
 
 struct RunnerSummary {
   long long rows_total = 0;     // runs in this shard × cycles
@@ -182,8 +252,18 @@ RunnerSummary run_grid(const Grid& grid, Trial&& trial, const RunnerConfig& conf
     for (int c = 0; c < grid.cycles; ++c) present += results.contains({d, s, r.trial, c});
     summary.rows_resumed += present;
     r.resume_from = results.cycles_present(d, s, r.trial);
-    if (r.resume_from == grid.cycles) ++summary.runs_skipped;
-    else todo.push_back(r);
+    if (r.resume_from == grid.cycles) {
+      ++summary.runs_skipped;
+      fs::remove(detail::checkpoint_path(config.out, r), ec);  // left by a kill after the last row
+    } else {
+      todo.push_back(r);
+    }
+  }
+  if (config.checkpoints && !todo.empty()) {
+    fs::create_directories(config.out / "checkpoints", ec);
+    if (ec || !fs::is_directory(config.out / "checkpoints"))
+      fail("{}: cannot create the checkpoint folder ({})", (config.out / "checkpoints").string(),
+           ec ? ec.message() : "not a folder");
   }
   if (config.on_start) config.on_start(summary.rows_resumed, summary.rows_total);
 
@@ -211,27 +291,51 @@ RunnerSummary run_grid(const Grid& grid, Trial&& trial, const RunnerConfig& conf
       const int d = detail::position_of(grid.domains, run.domain);
       const int s = detail::position_of(grid.strategies, run.strategy);
       int reported = 0;
-      CycleSink sink(
-          [&](int cycle, const CycleRecord& record) {
+      const fs::path checkpoint = detail::checkpoint_path(config.out, run);
+      std::optional<TrialCheckpoint> resume;
+      auto add_row = [&](int cycle, std::vector<std::string> values, const std::string& source) {
+        const Results::Key key{d, s, run.trial, cycle};
+        if (results.contains(key)) return;
+        results.insert(key, std::move(values), source);
+        detail::write_atomically(results_path, results.to_csv());
+        ++summary.rows_written;
+        if (config.on_cycle) config.on_cycle(run, cycle);
+      };
+      CycleSink::Report report = [&](int cycle, const CycleRecord& record, const std::string* state) {
+            if (reported == 0 && resume && cycle == resume->cycle + 1) reported = cycle;  // resumed at its checkpoint
             if (cycle != reported)
               fail("trial reported cycle {} after {} cycles (cycles must come in order 0, 1, ...)", cycle, reported);
             ++reported;
             auto values = record.values();
-            std::lock_guard lock(mutex);
-            const Results::Key key{d, s, run.trial, cycle};
-            if (!results.contains(key)) {
-              results.insert(key, std::move(values), "trial");
-              detail::write_atomically(results_path, results.to_csv());
-              ++summary.rows_written;
-              if (config.on_cycle) config.on_cycle(run, cycle);
+            // The checkpoint first, holding the row: a kill between the two loses nothing.
+            if (state && config.checkpoints) {
+              detail::write_atomically(checkpoint, detail::checkpoint_file(grid, run, cycle, values, *state));
+              if (config.after_checkpoint) config.after_checkpoint(run, cycle);
             }
+            std::lock_guard lock(mutex);
+            add_row(cycle, std::move(values), "trial");
             return !stop_requested();
-          },
-          grid.columns);
+          };
       try {
-        trial(run, sink);
+        // A checkpoint whose earlier rows are all present is resumed from (its own row added if missing).
+        if (config.checkpoints && fs::exists(checkpoint)) {
+          auto f = detail::read_checkpoint_file(checkpoint, grid, run);
+          std::lock_guard lock(mutex);
+          if (f.cycle <= results.cycles_present(d, s, run.trial)) {
+            add_row(f.cycle, std::move(f.row), checkpoint.string());
+            resume = TrialCheckpoint{f.cycle, std::move(f.state)};
+          }
+        }
+        if (resume && resume->cycle + 1 == grid.cycles) {
+          reported = grid.cycles;
+        } else {
+          CycleSink sink(report, grid.columns, resume, config.checkpoints);
+          trial(run, sink);
+        }
         if (reported < grid.cycles && !stop_requested())
           fail("trial returned after {} of {} cycles without being asked to stop", reported, grid.cycles);
+        std::error_code removed;  // a checkpoint left behind is only space: the next run removes it
+        if (reported == grid.cycles) fs::remove(checkpoint, removed);
       } catch (...) {
         std::lock_guard lock(mutex);
         if (!first_error) {
@@ -257,6 +361,7 @@ RunnerSummary run_grid(const Grid& grid, Trial&& trial, const RunnerConfig& conf
     for (std::size_t t = 0; t < threads; ++t) pool.emplace_back(worker);
     for (auto& t : pool) t.join();
   }
+  fs::remove(config.out / "checkpoints", ec);  // only when empty: every trial completed
   if (first_error) std::rethrow_exception(first_error);
   summary.interrupted = !summary.complete();
   return summary;

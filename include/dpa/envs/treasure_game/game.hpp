@@ -115,6 +115,22 @@ public:
     return state();
   }
 
+  // Saves or restores the game's dynamic state (the map and configuration are the constructor's).
+  template <typename Archive>
+  void serialize(Archive& ar) {
+    ar(tiles_, bag_, x_, y_, facing_right_);
+    std::size_t n = objects_.size();
+    ar(n);
+    if constexpr (Archive::loading)
+      if (n != objects_.size()) ar.corrupt("a game with another number of objects than this map's");
+    for (auto& o : objects_) ar(o.value, o.in_propagation, o.place, o.angle, o.x, o.y);
+    if constexpr (Archive::loading) {
+      if (tiles_.size() != map_->tiles.size()) ar.corrupt("a game of another map size");
+      for (int b : bag_)
+        if (b < 0 || static_cast<std::size_t>(b) >= objects_.size()) ar.corrupt("a carried object this map does not have");
+    }
+  }
+
   State state() const {
     State s(state_dim_);
     write_state(s.data());
