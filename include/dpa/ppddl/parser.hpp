@@ -4,16 +4,21 @@
 // the line and the column, so that a model is never silently mis-read.
 #pragma once
 
+#include <array>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <memory>
+#include <memory_resource>
 #include <optional>
 #include <set>
+#include <span>
 #include <string>
 #include <string_view>
 #include <system_error>
+#include <type_traits>
 #include <unordered_map>
 #include <vector>
 
@@ -31,13 +36,16 @@ inline constexpr std::size_t max_outcomes_per_action = 4096;
 
 namespace detail {
 
-// One node of the S-expression tree: an atom (a word or number) or a parenthesised list.
+// One node of the S-expression tree: an atom (a word or number) or a parenthesised list. The nodes
+// live in the Reader's arena, each list's items contiguous (one allocation per block, not per list).
 struct Node {
   bool is_list = false;
   std::string_view atom;
-  std::vector<Node> items;
+  std::span<const Node> items;
   std::size_t line = 0, column = 0;
 };
+
+static_assert(std::is_trivially_destructible_v<Node>, "the arena never runs destructors");
 
 inline char lower(char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; }
 
@@ -58,8 +66,10 @@ class Reader {
 public:
   Reader(std::string_view text, std::string source) : text_(text), source_(std::move(source)) {
     // A UTF-8 byte order mark (some editors write one) is not part of the text; columns start after it.
-    if (text_.starts_with("\xEF\xBB\xBF")) pos_ = 3;
+    if (text_.starts_with("\xEF\xBB\xBF")) pos_ = line_start_ = 3;
   }
+  Reader(const Reader&) = delete;
+  Reader& operator=(const Reader&) = delete;
 
   [[noreturn]] void error(std::size_t line, std::size_t column, const std::string& what) const {
     fail("{}:{}:{}: {}", source_, line, column, printable(what));
@@ -83,74 +93,85 @@ public:
   // The whole text as one top-level list; refuses unbalanced parentheses, stray text around it and
   // nesting beyond max_nesting_depth. Iterative, so the depth limit is the only stack bound needed.
   Node read_top(std::string_view expected) {
-    std::vector<Node> stack;
+    std::vector<Node> pending;        // the items of the open lists, innermost last
+    std::vector<std::size_t> opened;  // per open list: its node's position in `pending`
     std::optional<Node> top;
     while (true) {
       skip_space_and_comments();
       if (pos_ >= text_.size()) break;
-      char c = text_[pos_];
-      std::size_t line = line_, column = column_;
+      const char c = text_[pos_];
+      const std::size_t line = line_, column = pos_ - line_start_ + 1;
       if (c == '(') {
         if (top) error(line, column, fmt::format("unexpected text after the end of the {}", expected));
-        if (stack.size() >= static_cast<std::size_t>(max_nesting_depth))
+        if (opened.size() >= static_cast<std::size_t>(max_nesting_depth))
           error(line, column, fmt::format("nesting deeper than {} levels", max_nesting_depth));
         Node node;
         node.is_list = true;
         node.line = line;
         node.column = column;
-        stack.push_back(std::move(node));
-        advance();
+        opened.push_back(pending.size());
+        pending.push_back(node);
+        ++pos_;
       } else if (c == ')') {
-        if (stack.empty()) error(line, column, "unbalanced ')': no '(' is open here");
-        advance();
-        Node done = std::move(stack.back());
-        stack.pop_back();
-        if (stack.empty())
-          top = std::move(done);
-        else
-          stack.back().items.push_back(std::move(done));
+        if (opened.empty()) error(line, column, "unbalanced ')': no '(' is open here");
+        ++pos_;
+        const std::size_t at = opened.back();
+        opened.pop_back();
+        Node& list = pending[at];
+        const std::size_t n = pending.size() - at - 1;
+        if (n > 0) {
+          auto* block = static_cast<Node*>(arena_.allocate(n * sizeof(Node), alignof(Node)));
+          std::uninitialized_copy(pending.begin() + static_cast<std::ptrdiff_t>(at + 1), pending.end(), block);
+          list.items = std::span<const Node>(block, n);
+        }
+        pending.resize(at + 1);
+        if (opened.empty()) {
+          top = pending.back();
+          pending.clear();
+        }
       } else {
-        std::size_t start = pos_;
-        while (pos_ < text_.size() && !is_delimiter(text_[pos_])) advance();
+        const std::size_t start = pos_;
+        while (pos_ < text_.size() && !is_delimiter(text_[pos_])) ++pos_;  // no line break inside an atom
         Node node;
         node.atom = text_.substr(start, pos_ - start);
         node.line = line;
         node.column = column;
-        if (stack.empty()) {
+        if (opened.empty()) {
           if (top) error(line, column, fmt::format("unexpected text '{}' after the end of the {}", excerpt(node.atom), expected));
           error(line, column, fmt::format("expected '(' to open the {}, found '{}'", expected, excerpt(node.atom)));
         }
-        stack.back().items.push_back(std::move(node));
+        pending.push_back(node);
       }
     }
-    if (!stack.empty())
-      error(line_, column_,
+    if (!opened.empty())
+      error(line_, pos_ - line_start_ + 1,
             fmt::format("unexpected end of input (truncated file?): the '(' opened at line {}, column {} is not closed",
-                        stack.back().line, stack.back().column));
-    if (!top) error(line_, column_, fmt::format("the input is empty; expected a {}", expected));
-    return std::move(*top);
+                        pending[opened.back()].line, pending[opened.back()].column));
+    if (!top) error(line_, pos_ - line_start_ + 1, fmt::format("the input is empty; expected a {}", expected));
+    return *top;
   }
 
 private:
+  // A byte that ends an atom: a parenthesis, a comment or white space (one table lookup per byte).
   static bool is_delimiter(char c) {
-    return c == '(' || c == ')' || c == ';' || c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' || c == '\v';
-  }
-  void advance() {
-    if (text_[pos_] == '\n') {
-      ++line_;
-      column_ = 1;
-    } else {
-      ++column_;
-    }
-    ++pos_;
+    static constexpr auto table = [] {
+      std::array<bool, 256> t{};
+      for (unsigned char d : {'(', ')', ';', ' ', '\t', '\n', '\r', '\f', '\v'}) t[d] = true;
+      return t;
+    }();
+    return table[static_cast<unsigned char>(c)];
   }
   void skip_space_and_comments() {
     while (pos_ < text_.size()) {
-      char c = text_[pos_];
+      const char c = text_[pos_];
       if (c == ';') {
-        while (pos_ < text_.size() && text_[pos_] != '\n') advance();
-      } else if (c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' || c == '\v') {
-        advance();
+        while (pos_ < text_.size() && text_[pos_] != '\n') ++pos_;
+      } else if (c == '\n') {
+        ++pos_;
+        ++line_;
+        line_start_ = pos_;
+      } else if (c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v') {
+        ++pos_;
       } else {
         return;
       }
@@ -159,7 +180,8 @@ private:
 
   std::string_view text_;
   std::string source_;
-  std::size_t pos_ = 0, line_ = 1, column_ = 1;
+  std::size_t pos_ = 0, line_ = 1, line_start_ = 0;  // a column is pos_ - line_start_ + 1
+  std::pmr::monotonic_buffer_resource arena_{64 * 1024};  // the lists' items (Node is trivially destructible)
 };
 
 // What a head word means, for messages that name a construct outside the subset.
@@ -317,6 +339,11 @@ public:
     if (iequals(h, "and")) {
       Distribution result{Outcome{}};
       for (std::size_t i = 1; i < node.items.size(); ++i) {
+        if (plain_literal(node.items[i])) {  // (p) or (not (p)): added to every outcome, no distribution built
+          Literal l = literal(node.items[i], context);
+          for (auto& o : result) (l.positive ? o.add : o.del).push_back(l.predicate);
+          continue;
+        }
         Distribution part = effect(node.items[i], context);
         if (part.size() == 1 && part.front().probability == 1)
           merge_into(result, part.front());  // a plain literal or reward: no product needed
@@ -340,6 +367,13 @@ public:
     Outcome o;
     (l.positive ? o.add : o.del).push_back(l.predicate);
     return {o};
+  }
+
+  // A literal effect: what effect() would turn into a single certain outcome of one add or delete.
+  bool plain_literal(const Node& node) const {
+    if (!node.is_list || node.items.empty() || node.items.front().is_list) return false;
+    const auto h = head(node);
+    return !iequals(h, "and") && !iequals(h, "probabilistic") && !iequals(h, "increase") && !iequals(h, "decrease");
   }
 
   // The branches of (probabilistic p1 e1 p2 e2 ...), each expanded and scaled; returns sum of p_i.
