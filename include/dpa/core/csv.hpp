@@ -326,8 +326,11 @@ inline TransitionData parse_transitions(std::string_view text, const std::string
   const auto n = static_cast<Index>(header.state_dim);
   TransitionData data(n, mask_tolerance);
   data.reserve(detail::estimated_rows(text));
-  State s(n), s_next(n);
+  State s(n), s_next(n), s_next_before(n);
   std::vector<OptionId> next_options;
+  // A row's start state is mostly the row before's next state: a state field whose text equals that
+  // next state's field takes its value instead of being parsed again.
+  std::vector<std::string_view> next_text(static_cast<std::size_t>(n)), next_text_before(static_cast<std::size_t>(n));
   while (auto line = cursor.next_line()) {
     if (line->empty()) {
       if (cursor.next_line()) cursor.error(0, "", "empty line inside the table");
@@ -340,9 +343,19 @@ inline TransitionData parse_transitions(std::string_view text, const std::string
     next_options.clear();
     detail::for_each_field(cursor, *line, header.columns.size(), [&](std::size_t c, std::string_view rest) -> std::size_t {
       const auto& column = header.columns[c];
-      if (column.field == Field::state) return detail::parse_double_field(cursor, c + 1, column.name, rest, s(column.index));
-      if (column.field == Field::next_state)
-        return detail::parse_double_field(cursor, c + 1, column.name, rest, s_next(column.index));
+      if (column.field == Field::state) {
+        const std::string_view before = next_text_before[static_cast<std::size_t>(column.index)];
+        if (!before.empty() && rest.starts_with(before) && (rest.size() == before.size() || rest[before.size()] == ',')) {
+          s(column.index) = s_next_before(column.index);
+          return before.size();
+        }
+        return detail::parse_double_field(cursor, c + 1, column.name, rest, s(column.index));
+      }
+      if (column.field == Field::next_state) {
+        const std::size_t length = detail::parse_double_field(cursor, c + 1, column.name, rest, s_next(column.index));
+        next_text[static_cast<std::size_t>(column.index)] = rest.substr(0, length);
+        return length;
+      }
       const auto length = detail::field_length(rest);
       const auto value = rest.substr(0, length);
       switch (column.field) {
@@ -368,6 +381,8 @@ inline TransitionData parse_transitions(std::string_view text, const std::string
       return length;
     });
     data.append(option, s, s_next, reward, episode, done, goal, next_options);
+    std::swap(next_text, next_text_before);
+    s_next_before = s_next;
   }
   return data;
 }
@@ -380,6 +395,9 @@ inline InitiationData parse_initiation(std::string_view text, const std::string&
   InitiationData data(n);
   data.reserve(detail::estimated_rows(text));
   State s(n);
+  // Rows come in runs that ask about one state for every option: a state field whose text equals the
+  // same column's in the row before (as parsed without a fault) keeps that value instead of being parsed again.
+  std::vector<std::string_view> previous(header.columns.size());
   while (auto line = cursor.next_line()) {
     if (line->empty()) {
       if (cursor.next_line()) cursor.error(0, "", "empty line inside the table");
@@ -389,7 +407,14 @@ inline InitiationData parse_initiation(std::string_view text, const std::string&
     bool feasible = false;
     detail::for_each_field(cursor, *line, header.columns.size(), [&](std::size_t c, std::string_view rest) -> std::size_t {
       const auto& column = header.columns[c];
-      if (column.field == Field::state) return detail::parse_double_field(cursor, c + 1, column.name, rest, s(column.index));
+      if (column.field == Field::state) {
+        const std::string_view before = previous[c];
+        if (!before.empty() && rest.starts_with(before) && (rest.size() == before.size() || rest[before.size()] == ','))
+          return before.size();  // s(column.index) still holds its value
+        const std::size_t length = detail::parse_double_field(cursor, c + 1, column.name, rest, s(column.index));
+        previous[c] = rest.substr(0, length);
+        return length;
+      }
       const auto length = detail::field_length(rest);
       const auto value = rest.substr(0, length);
       switch (column.field) {
