@@ -128,3 +128,19 @@ TEST_CASE("dataset: a copy appends to its own rows, not to the original's", "[da
   CHECK(copy.rows_of(1).size() == 3);
   CHECK(t.rows_of(1).size() == 2);  // before the fix the copy's last option list was the original's
 }
+
+TEST_CASE("archive: empty matrices and strings round trip (their data() may be null)", "[archive]") {
+  const Eigen::MatrixXd empty;
+  const Eigen::VectorXd none(0);
+  dpa::ArchiveWriter w;
+  w(empty, none, std::string());
+  dpa::ArchiveReader r(w.bytes(), "empty.bin");
+  Eigen::MatrixXd a = Eigen::MatrixXd::Ones(2, 2);
+  Eigen::VectorXd b = Eigen::VectorXd::Ones(3);
+  std::string c = "x";
+  r(a, b, c);
+  CHECK(r.done());
+  CHECK(a.size() == 0);
+  CHECK(b.size() == 0);
+  CHECK(c.empty());
+}

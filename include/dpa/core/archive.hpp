@@ -45,7 +45,9 @@ public:
   const std::string& bytes() const { return out_; }
   std::string take() { return std::move(out_); }
 
-  void raw(const void* data, std::size_t size) { out_.append(static_cast<const char*>(data), size); }
+  void raw(const void* data, std::size_t size) {
+    if (size > 0) out_.append(static_cast<const char*>(data), size);  // an empty matrix's data() is null
+  }
   void count(std::size_t n) { put(static_cast<std::uint64_t>(n)); }
 
 private:
@@ -99,6 +101,7 @@ public:
 
   void raw(void* data, std::size_t size) {
     need(size, "bytes");
+    if (size == 0) return;  // memcpy must not see the null data() of an empty matrix
     std::memcpy(data, in_.data() + pos_, size);
     pos_ += size;
   }
