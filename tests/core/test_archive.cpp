@@ -85,7 +85,8 @@ TEST_CASE("archive: a truncated or corrupt archive is an error that names it", "
   std::vector<int> v;
   CHECK_THROWS_WITH(r(v), Catch::Contains("huge.bin") && Catch::Contains("count"));
   // A flag byte other than 0 or 1.
-  dpa::ArchiveReader flag(std::string(1, '\x07'), "flag.bin");
+  const std::string bad_flag(1, '\x07');  // the reader views its bytes: they must outlive it
+  dpa::ArchiveReader flag(bad_flag, "flag.bin");
   bool b = false;
   CHECK_THROWS_WITH(flag(b), Catch::Contains("flag.bin") && Catch::Contains("flag"));
 }

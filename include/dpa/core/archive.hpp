@@ -88,8 +88,10 @@ class ArchiveReader {
 public:
   static constexpr bool loading = true;
 
-  // `name` says what is read in messages (a file name).
+  // `name` says what is read in messages (a file name). The reader views `bytes`, which must outlive it;
+  // a temporary string would dangle, so it is refused at compile time.
   ArchiveReader(std::string_view bytes, std::string name) : in_(bytes), name_(std::move(name)) {}
+  ArchiveReader(std::string&& bytes, std::string name) = delete;
 
   template <typename... T>
   void operator()(T&... values) {
