@@ -20,11 +20,12 @@ if(DPA_LIBSVM AND DPA_LIBSVM_INCLUDE)
   target_compile_definitions(dpa_test_support INTERFACE DPA_HAVE_LIBSVM=1)
 endif()
 
-# Catch2 and the whole library, parsed once for all test programs: the tests' build time is mostly
-# the same headers read again per translation unit.
-add_library(dpa_test_pch OBJECT pch.cpp)
-target_link_libraries(dpa_test_pch PRIVATE dpa_test_support)
-target_precompile_headers(dpa_test_pch PRIVATE <catch2/catch.hpp> <dpa/dpa.hpp> <dpa/harness.hpp>)
+# Each layer's test files compile as one translation unit (each file's content is in a namespace
+# named after it): the tests' build time is mostly the same templates instantiated and optimized again
+# per file (measured: the abstraction layer 518 s of CPU as seven units, 154 s as one). Off for quick
+# rebuilds of one file while working on it. (A precompiled header of the whole library was dropped:
+# at 416 MB it made a small test file slower to compile, 16.6 s against 8.3 s without it.)
+option(DPA_UNITY_TESTS "Compile each test layer as one translation unit" ON)
 
 function(dpa_add_layer_tests layer)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/*.cpp)
@@ -34,7 +35,7 @@ function(dpa_add_layer_tests layer)
   set(target dpa_tests_${layer})
   add_executable(${target} ${sources} $<TARGET_OBJECTS:dpa_catch_main>)
   target_link_libraries(${target} PRIVATE dpa_test_support ${ARGN})
-  target_precompile_headers(${target} REUSE_FROM dpa_test_pch)
+  set_target_properties(${target} PROPERTIES UNITY_BUILD ${DPA_UNITY_TESTS} UNITY_BUILD_BATCH_SIZE 0)
   catch_discover_tests(${target} TEST_PREFIX "${layer}: " PROPERTIES TIMEOUT 600
     DISCOVERY_TIMEOUT 60)
 endfunction()

@@ -21,6 +21,9 @@
 #include <dpa/options/explore.hpp>
 #include <dpa/ppddl/writer.hpp>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_chain_equivalence {
+
 namespace {
 using dpa::Index;
 using dpa::Rng;
@@ -295,3 +298,5 @@ TEST_CASE("Incremental builds along a growing chain are identical to builds from
     CHECK(dpa::ppddl::to_text(inc.domain()) == dpa::ppddl::to_text(scratch.domain()));
   }
 }
+
+}  // namespace test_chain_equivalence

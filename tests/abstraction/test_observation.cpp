@@ -15,6 +15,9 @@
 
 #include "corridor.hpp"
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_observation {
+
 using dpa::State;
 
 namespace {
@@ -216,3 +219,5 @@ TEST_CASE("observation: a conjunction that works only sometimes is split on the 
     }
   CHECK(coarse_left >= 1);
 }
+
+}  // namespace test_observation

@@ -6,6 +6,9 @@
 
 #include "corridor.hpp"
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_partition {
+
 using dpa::Index;
 using dpa::State;
 using dpa::abstraction::partition_option;
@@ -260,3 +263,5 @@ TEST_CASE("partition: split_gap cuts an effect chained across start regions that
   config.split_gap = -0.1;
   CHECK_THROWS_WITH(partition_option(td, 0, effects, starts, config), Catch::Contains("split_gap -0.1"));
 }
+
+}  // namespace test_partition

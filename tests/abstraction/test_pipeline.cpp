@@ -16,6 +16,9 @@
 
 #include "corridor.hpp"
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_pipeline {
+
 using dpa::State;
 using dpa::Index;
 using KnnAbstraction = dpa::AbstractionType<dpa::test::KnnClassifier, dpa::learn::GaussianKde, dpa::learn::Dbscan>;
@@ -253,3 +256,5 @@ TEST_CASE("pipeline: config.threads bounds the learners' own loops too", "[abstr
   CHECK(dpa::ThreadLimit::current() == 4);  // restored after the build
 }
 #endif
+
+}  // namespace test_pipeline

@@ -15,6 +15,9 @@
 
 #include "support/reference_data.hpp"
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_reference {
+
 namespace {
 
 struct Reference {
@@ -208,3 +211,5 @@ TEST_CASE("reference: the Treasure Game run", "[abstraction][reference]") {
     CHECK(dpa::ppddl::to_text(one.problem()) == dpa::ppddl::to_text(ref->model.problem()));
   }
 }
+
+}  // namespace test_reference

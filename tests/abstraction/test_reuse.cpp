@@ -9,6 +9,9 @@
 
 #include "corridor.hpp"
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_reuse {
+
 namespace {
 using dpa::Index;
 using dpa::abstraction::Partition;
@@ -238,3 +241,5 @@ TEST_CASE("reuse: keep_agreement is checked", "[abstraction][reuse]") {
   bad.precondition.keep_check_rows = 0;
   CHECK_THROWS_WITH(dpa::Abstraction(bad), Catch::Contains("keep_check_rows 0"));
 }
+
+}  // namespace test_reuse

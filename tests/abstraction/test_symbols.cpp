@@ -10,6 +10,9 @@
 
 #include <dpa/learn/kde.hpp>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_symbols {
+
 using dpa::Mask;
 using dpa::Points;
 using dpa::abstraction::FactorSet;
@@ -296,3 +299,5 @@ TEST_CASE("goal completion: a factor every goal state changed the same way joins
   CHECK_THROWS_WITH(dpa::abstraction::complete_goal(few, goals, std::vector<int>{0}, factors, v, {}),
                     Catch::Contains("1 start symbols for 3 factors"));
 }
+
+}  // namespace test_symbols

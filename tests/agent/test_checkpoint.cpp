@@ -14,6 +14,9 @@
 
 #include "switch_corridor.hpp"
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_checkpoint {
+
 namespace fs = std::filesystem;
 using namespace dpa::agent;
 
@@ -241,3 +244,5 @@ TEST_CASE("checkpoint: a loop that cannot save its state runs from cycle 0 on re
   CHECK(run_grid(g, PlainTrial{&computed}, {.out = dir.path, .threads = 1, .handle_sigint = false}).complete());
   CHECK(computed == 24);  // trial 0 again from its first cycle, as before checkpoints
 }
+
+}  // namespace test_checkpoint

@@ -25,6 +25,9 @@
 
 #include "agent/switch_corridor.hpp"
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_custom_policies {
+
 namespace {
 
 using dpa::Index;
@@ -337,3 +340,5 @@ TEST_CASE("The loop with user-written policies gives the same reports for the sa
   }
   CHECK(domain_a == domain_b);
 }
+
+}  // namespace test_custom_policies

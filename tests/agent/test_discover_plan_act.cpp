@@ -13,6 +13,9 @@
 #include "abstraction/corridor.hpp"
 #include "agent/switch_corridor.hpp"
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_discover_plan_act {
+
 namespace {
 
 using dpa::test::SwitchCorridor;
@@ -335,3 +338,5 @@ TEST_CASE("The loop's PPDDL action names say which option they run, by id and by
     CHECK(name.rfind(fmt::format("option-{}-{}-partition-", option, label), 0) == 0);
   }
 }
+
+}  // namespace test_discover_plan_act

@@ -9,6 +9,9 @@
 
 #include <catch2/catch.hpp>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_experiment {
+
 namespace fs = std::filesystem;
 using namespace dpa::agent;
 
@@ -435,3 +438,5 @@ TEST_CASE("Two experiments of the same runs are compared cycle by cycle", "[expe
   CHECK_THROWS_WITH(compare_paired(read_results(dir_a.path), read_results(dir_b.path), "success", {"nope"}),
                     Catch::Contains("column 'nope' is not in both"));
 }
+
+}  // namespace test_experiment

@@ -17,6 +17,9 @@
 #include "abstraction/corridor.hpp"
 #include "agent/switch_corridor.hpp"
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_fidelity {
+
 namespace {
 
 // A symbol that holds on [lo, hi] of variable 0 (log density 0 there, -inf elsewhere).
@@ -175,3 +178,5 @@ TEST_CASE("The loop scores each cycle's model on the next cycle's data; a determ
   REQUIRE(last.task_plan_found);
   CHECK(last.calibration_error() == Approx(std::abs(last.task_plan_probability - last.success_rate())));
 }
+
+}  // namespace test_fidelity

@@ -5,6 +5,9 @@
 
 #include <catch2/catch.hpp>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_goal_selector {
+
 namespace {
 
 // A hand-built history on a 2-D plane: one episode from the reset state (0, 0) that walks along
@@ -195,3 +198,5 @@ TEST_CASE("Novelty babbling: a new cycle starts from the rarest symbol again; a 
   const dpa::agent::Experience partial{g.t, std::nullopt, std::span(g.ends).first(3), g.start};
   CHECK_THROWS_AS(nb.select(partial, rng), dpa::Error);
 }
+
+}  // namespace test_goal_selector

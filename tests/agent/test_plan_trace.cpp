@@ -7,6 +7,9 @@
 
 #include "agent/switch_corridor.hpp"
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_plan_trace {
+
 namespace {
 
 using dpa::test::SwitchCorridor;
@@ -119,3 +122,5 @@ TEST_CASE("A trace prints one line per option and how the run ended", "[plan_tra
   CHECK_THAT(text, Catch::Contains("from [0.500 0.000] skipped (could not start); precondition not holding: symbol_0"));
   CHECK_THAT(text, Catch::Contains("end at [0.500 0.000]: an option could not start; goal symbols not holding: symbol_1"));
 }
+
+}  // namespace test_plan_trace

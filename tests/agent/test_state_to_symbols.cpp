@@ -10,6 +10,9 @@
 
 #include "abstraction/corridor.hpp"
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_state_to_symbols {
+
 using dpa::State;
 using KnnAbstraction = dpa::AbstractionType<dpa::test::KnnClassifier, dpa::learn::GaussianKde, dpa::learn::Dbscan>;
 using Translator = dpa::agent::StateToSymbolsType<dpa::test::KnnClassifier>;
@@ -269,3 +272,5 @@ TEST_CASE("With producible_only, targets translate only into symbols the model c
   REQUIRE(at_start);
   CHECK(at_start->symbols == w.model.start_symbols());
 }
+
+}  // namespace test_state_to_symbols

@@ -18,6 +18,9 @@
 #include <filesystem>
 #include <vector>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_treasure_game_runs {
+
 using dpa::Rng;
 using dpa::envs::TreasureGame;
 namespace tg = dpa::envs::treasure_game;
@@ -103,3 +106,5 @@ TEST_CASE("integration: Discover-Plan-Act on domain 1 with goal babbling succeed
   for (const auto& r : reports)
     if (r.success()) CHECK(r.task_plan.size() >= 11);
 }
+
+}  // namespace test_treasure_game_runs

@@ -11,6 +11,9 @@
 #include <string>
 #include <vector>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_archive {
+
 namespace {
 
 struct Pair {
@@ -145,3 +148,5 @@ TEST_CASE("archive: empty matrices and strings round trip (their data() may be n
   CHECK(b.size() == 0);
   CHECK(c.empty());
 }
+
+}  // namespace test_archive

@@ -2,6 +2,9 @@
 
 #include <catch2/catch.hpp>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_concepts {
+
 namespace {
 struct Corridor {
   int x = 0;
@@ -93,3 +96,5 @@ TEST_CASE("The optional environment hooks are recognised by their signatures", "
   STATIC_REQUIRE_FALSE(dpa::EnvironmentAvailableMask<Corridor>);
   STATIC_REQUIRE_FALSE(dpa::EnvironmentOneShot<Corridor>);
 }
+
+}  // namespace test_concepts

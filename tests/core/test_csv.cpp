@@ -16,6 +16,9 @@
 
 #include "support/reference_data.hpp"
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_csv {
+
 using dpa::Index;
 using dpa::State;
 
@@ -263,3 +266,5 @@ TEST_CASE("The published Treasure Game dataset reads with the counts of its READ
   CHECK(interact.contains(dpa::Mask{4, 5, 6}));
   CHECK(interact.contains(dpa::Mask{3}));
 }
+
+}  // namespace test_csv

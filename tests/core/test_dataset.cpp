@@ -2,6 +2,9 @@
 
 #include <catch2/catch.hpp>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_dataset {
+
 using dpa::Index;
 using dpa::State;
 
@@ -98,3 +101,5 @@ TEST_CASE("InitiationData appends rows and blocks", "[dataset]") {
   CHECK(more.size() == 6);
   CHECK(more.rows_of(4).size() == 2);
 }
+
+}  // namespace test_dataset

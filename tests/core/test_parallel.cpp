@@ -17,6 +17,9 @@
 
 #ifdef _OPENMP
 #include <omp.h>
+
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_parallel {
 #endif
 
 TEST_CASE("parallel_for runs every task once, on any thread count", "[core][parallel]") {
@@ -75,3 +78,5 @@ TEST_CASE("ThreadLimit caps the calling thread's OpenMP loops and restores the c
   CHECK(dpa::ThreadLimit::current() == 4);  // a cap set in another thread does not reach this one
 }
 #endif
+
+}  // namespace test_parallel

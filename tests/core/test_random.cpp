@@ -134,6 +134,9 @@ TEST_CASE("uniform_below, uniform_between and PolarNormal: in range, unbiased, a
 
 #if defined(__GLIBCXX__) && defined(__SIZEOF_INT128__)
 #include <random>
+
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_random {
 // The options, agent and Treasure Game layers drew through <random> until these replaced it; on
 // libstdc++ these must give exactly what its distributions gave, so that the recorded results stand.
 TEST_CASE("On libstdc++ the draws equal <random>'s distributions value for value", "[random]") {
@@ -159,3 +162,5 @@ TEST_CASE("On libstdc++ the draws equal <random>'s distributions value for value
   CHECK(a() == b());
 }
 #endif
+
+}  // namespace test_random

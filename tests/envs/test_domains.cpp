@@ -8,6 +8,9 @@
 #include <filesystem>
 #include <string>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_domains {
+
 using dpa::Rng;
 using dpa::envs::TreasureGame;
 using dpa::envs::treasure_game::domain;
@@ -156,3 +159,5 @@ TEST_CASE("The gated example map reads and has domain 3's minimal solution of 19
   CHECK(minimal_length(g, paper_options(g)) == 19);
   CHECK(minimal_length(g, opt::all_options(g)) == 19);
 }
+
+}  // namespace test_domains

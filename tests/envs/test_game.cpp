@@ -5,6 +5,9 @@
 #include <cmath>
 #include <map>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_game {
+
 using dpa::Rng;
 using dpa::envs::TreasureGame;
 using dpa::envs::treasure_game::GameConfig;
@@ -389,3 +392,5 @@ TEST_CASE("available_mask agrees with available()", "[game]") {
     g.step(p, rng);
   }
 }
+
+}  // namespace test_game

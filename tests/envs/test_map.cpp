@@ -4,6 +4,9 @@
 
 #include <string>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_map {
+
 using dpa::envs::treasure_game::Map;
 using dpa::envs::treasure_game::ObjectKind;
 using dpa::envs::treasure_game::parse_map;
@@ -161,3 +164,5 @@ TEST_CASE("Map errors name the input, the line, the column and the fault", "[map
     CHECK_THROWS_AS(dpa::envs::treasure_game::load_map("/nonexistent/dpa.map"), dpa::Error);
   }
 }
+
+}  // namespace test_map

@@ -7,6 +7,9 @@
 
 #include <string>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_render {
+
 using dpa::Rng;
 using dpa::envs::TreasureGame;
 namespace tg = dpa::envs::treasure_game;
@@ -104,3 +107,5 @@ TEST_CASE("A recorded run animates with one value per kept frame and shows its l
   CHECK(s.find("keyTimes=") != std::string::npos);
   CHECK_THROWS_AS(tg::render_animation(g.map(), std::span<const tg::Snapshot>{}), dpa::Error);
 }
+
+}  // namespace test_render

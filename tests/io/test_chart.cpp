@@ -2,6 +2,9 @@
 
 #include <catch2/catch.hpp>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_chart {
+
 using dpa::io::chart::ChartConfig;
 using dpa::io::chart::Series;
 
@@ -63,3 +66,5 @@ TEST_CASE("Series without a band and a single point still draw", "[chart]") {
   CHECK_THAT(text, Catch::Contains(">0.4</text>"));
   CHECK_THAT(text, Catch::Contains(">5</text>"));
 }
+
+}  // namespace test_chart

@@ -5,6 +5,9 @@
 
 #include <catch2/catch.hpp>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_progress {
+
 namespace {
 
 // Everything written to a temporary stream (which is not a terminal).
@@ -88,3 +91,5 @@ TEST_CASE("Quiet progress writes nothing; bad settings are refused", "[progress]
   CHECK_THROWS_AS(dpa::io::Progress(-1, "bad", nullptr), dpa::Error);
   CHECK_THROWS_WITH(dpa::io::Progress(1, "bad", nullptr, {.width = 0}), Catch::Contains("width"));
 }
+
+}  // namespace test_progress

@@ -6,6 +6,9 @@
 #include <fstream>
 #include <sstream>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_svg {
+
 namespace svg = dpa::io::svg;
 
 TEST_CASE("Numbers and colours are written compactly; bad numbers are refused", "[svg]") {
@@ -94,3 +97,5 @@ TEST_CASE("save writes the document atomically and replaces an old file", "[svg]
   CHECK_THROWS_AS(a.save(dir / "missing" / "x.svg"), dpa::Error);
   std::filesystem::remove_all(dir);
 }
+
+}  // namespace test_svg

@@ -10,6 +10,9 @@
 #include <dpa/core/error.hpp>
 #include <dpa/core/random.hpp>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_conflict_features {
+
 namespace {
 using dpa::Index;
 using dpa::Labels;
@@ -107,3 +110,5 @@ TEST_CASE("PreconditionSvm with resolve_conflicts learns the lever's region", "[
   CHECK(svm.probability(door_open) > 0.5);
   CHECK(svm.probability(left) > 0.5);
 }
+
+}  // namespace test_conflict_features

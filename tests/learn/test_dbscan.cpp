@@ -9,6 +9,9 @@
 
 #include <dpa/core/concepts.hpp>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_dbscan {
+
 namespace {
 
 using dpa::Index;
@@ -187,3 +190,5 @@ TEST_CASE("Dbscan rejects bad input and configuration", "[dbscan]") {
   CHECK_THROWS_WITH(Dbscan().cluster(X), Catch::Contains("NaN"));
   CHECK_NOTHROW(Dbscan({.dims = {0}}).cluster(X));  // the NaN is in a dimension that is not used
 }
+
+}  // namespace test_dbscan

@@ -9,6 +9,9 @@
 
 #include <dpa/core/concepts.hpp>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_kde {
+
 namespace {
 
 using dpa::Index;
@@ -205,3 +208,5 @@ TEST_CASE("GaussianKde rejects bad input", "[kde]") {
   CHECK_THROWS_AS(kde.marginal(std::vector<int>{}), dpa::Error);
   CHECK_THROWS_AS(kde.sample(-1, rng), dpa::Error);
 }
+
+}  // namespace test_kde

@@ -13,6 +13,9 @@
 
 #include <dpa/learn/kde.hpp>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_model_selection {
+
 namespace {
 using dpa::Index;
 using dpa::Labels;
@@ -131,3 +134,5 @@ TEST_CASE("grid_search over KDE bandwidths with contiguous folds reproduces Gaus
   kde.fit(X, rng);
   CHECK(kde.bandwidth() == r.best_param);
 }
+
+}  // namespace test_model_selection

@@ -13,6 +13,9 @@
 
 #include <dpa/core/concepts.hpp>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_precondition_svm {
+
 namespace {
 using dpa::Index;
 using dpa::Labels;
@@ -197,3 +200,5 @@ TEST_CASE("PreconditionSvm::fit_with reuses settings on more data without search
   CHECK_THROWS_WITH(bad.fit_with({{0}, 1, 4}, X, Labels::Zero(600), rng), Catch::Contains("single class"));
   CHECK_THROWS_WITH(bad.settings(), Catch::Contains("before fit"));
 }
+
+}  // namespace test_precondition_svm

@@ -12,6 +12,9 @@
 
 #if DPA_HAVE_LIBSVM
 #include <libsvm/svm.h>
+
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_svm {
 #endif
 
 namespace {
@@ -265,3 +268,5 @@ TEST_CASE("RbfSvm rejects bad input", "[svm]") {
   CHECK_THROWS_WITH(hard.probabilities(X), Catch::Contains("probability = false"));
   CHECK(hard.predict(X).size() == 6);
 }
+
+}  // namespace test_svm

@@ -5,6 +5,9 @@
 
 #include <catch2/catch.hpp>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_discovery {
+
 using dpa::Rng;
 using dpa::envs::TreasureGame;
 using dpa::options::DiscoveryBudget;
@@ -102,3 +105,5 @@ TEST_CASE("Discovery executes the exploration plan first and can count primitive
   CHECK_THROWS_AS(opt::discover(g, set, DiscoveryConfig{}, rng, {99}), dpa::Error);
   CHECK_THROWS_AS(opt::discover(g, set, DiscoveryConfig{.steps = -1}, rng), dpa::Error);
 }
+
+}  // namespace test_discovery

@@ -9,6 +9,9 @@
 
 #include <filesystem>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_explore {
+
 using dpa::Index;
 using dpa::Rng;
 using dpa::envs::TreasureGame;
@@ -132,3 +135,5 @@ TEST_CASE("Collect_Data rejects an empty option set and bad plan ids", "[explore
   auto options = discovered(g, 1);
   CHECK_THROWS_AS(opt::collect(g, options, CollectConfig{}, rng, {1000}), dpa::Error);
 }
+
+}  // namespace test_explore

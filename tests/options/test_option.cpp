@@ -5,6 +5,9 @@
 
 #include <catch2/catch.hpp>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_option {
+
 using dpa::Rng;
 using dpa::options::Option;
 using dpa::options::OptionSet;
@@ -131,3 +134,5 @@ TEST_CASE("execute_plan skips options that cannot run and reports the goal", "[o
   CHECK(r.goal_after == 11);
   CHECK(r.reward == -r.primitive_steps);
 }
+
+}  // namespace test_option

@@ -8,6 +8,9 @@
 
 #include "planning_fixtures.hpp"
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_search {
+
 namespace pl = dpa::planning;
 
 namespace {
@@ -202,3 +205,5 @@ TEST_CASE("Planner configuration is checked", "[planning][search]") {
   CHECK_THROWS_AS(pl::DeterminizedAStar::weighted(0.5), dpa::Error);
   STATIC_REQUIRE(dpa::Planner<pl::DeterminizedAStar, pl::Task, pl::SearchBudget>);
 }
+
+}  // namespace test_search

@@ -8,6 +8,9 @@
 
 #include "planning_fixtures.hpp"
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_simulate {
+
 namespace pl = dpa::planning;
 
 TEST_CASE("Monte Carlo success of the optimal reference plan matches its exact probability", "[planning][simulate]") {
@@ -102,3 +105,5 @@ TEST_CASE("The exact success probability stops at its bound on the states it car
   CHECK(std::get<pl::BeliefOverflow>(beyond).step == 1);  // 256 states fit after the first step, 65,536 do not
   CHECK_THROWS_WITH(pl::success_probability(task, *plan, 1'000), Catch::Contains("more than 1000"));
 }
+
+}  // namespace test_simulate

@@ -4,6 +4,9 @@
 
 #include "planning_fixtures.hpp"
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_task {
+
 namespace pl = dpa::planning;
 using Catch::Contains;
 
@@ -92,3 +95,5 @@ TEST_CASE("compile refuses a problem that does not fit its domain", "[planning][
   d.actions[0].outcomes[0].probability = 0.95;
   CHECK_THROWS_WITH(pl::compile(d, m.problem), Contains("sum to"));
 }
+
+}  // namespace test_task

@@ -4,6 +4,9 @@
 
 #include <catch2/catch.hpp>
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_parser {
+
 namespace pp = dpa::ppddl;
 using Catch::Contains;
 
@@ -250,3 +253,5 @@ TEST_CASE("File readers name the file that cannot be read", "[ppddl][parser]") {
   CHECK_THROWS_WITH(pp::read_domain("/nonexistent/dir/domain.ppddl"), Contains("/nonexistent/dir/domain.ppddl") &&
                                                                          Contains("cannot open"));
 }
+
+}  // namespace test_parser

@@ -8,6 +8,9 @@
 
 #include "support/reference_data.hpp"
 
+// The file's own namespace: the layer's test files compile as one translation unit.
+namespace test_writer {
+
 namespace pp = dpa::ppddl;
 
 namespace {
@@ -219,3 +222,5 @@ TEST_CASE("to_name makes an option's name a PPDDL name and leaves a valid name a
     CHECK(dpa::ppddl::is_name(to_name(text)));
   }
 }
+
+}  // namespace test_writer
