@@ -22,9 +22,8 @@ endif()
 
 # Each layer's test files compile as one translation unit (each file's content is in a namespace
 # named after it): the tests' build time is mostly the same templates instantiated and optimized again
-# per file (measured: the abstraction layer 518 s of CPU as seven units, 154 s as one). Off for quick
-# rebuilds of one file while working on it. (A precompiled header of the whole library was dropped:
-# at 416 MB it made a small test file slower to compile, 16.6 s against 8.3 s without it.)
+# per file, which one unit does once (figures in examples/results/README.md, "Building and testing the
+# project"). Off for quick rebuilds of one file while working on it.
 option(DPA_UNITY_TESTS "Compile each test layer as one translation unit" ON)
 
 function(dpa_add_layer_tests layer)
