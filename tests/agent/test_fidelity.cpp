@@ -117,6 +117,42 @@ TEST_CASE("score_model: precondition and effect figures on a corridor computed b
   CHECK(f.effect_mean_log_probability() == Approx(expected));
 }
 
+TEST_CASE("score_model: the actions of one option's partitions predict together, their masses added", "[fidelity]") {
+  using dpa::abstraction::GroundedAction;
+  using dpa::abstraction::GroundedOutcome;
+  auto outcome = [](int from, int to, double p) {
+    GroundedOutcome o;
+    o.outcome = 0;
+    o.probability = p;
+    o.add = {to};
+    o.del = {from};
+    return o;
+  };
+  auto failure = [](double p) {
+    GroundedOutcome o;
+    o.probability = p;
+    return o;
+  };
+  CorridorModel model;
+  // Right from cell 1 follows one partition to cell 2 (0.7 of its executions) and another back to
+  // cell 0 (0.3); each action fails where the other partition's effect happens. Right from cell 0
+  // has two actions that each claim certainty (classifier scores of overlapping partitions): their
+  // masses sum to 2 and are scaled to 0.5 each.
+  model.actions_ = {GroundedAction{0, 0, 0, 0, {0}, 1.0, {outcome(0, 1, 1.0)}},
+                    GroundedAction{1, 0, 3, 3, {0}, 1.0, {outcome(0, 2, 1.0)}},
+                    GroundedAction{2, 0, 1, 1, {1}, 0.7, {failure(0.3), outcome(1, 2, 0.7)}},
+                    GroundedAction{3, 0, 2, 2, {1}, 0.3, {failure(0.7), outcome(1, 0, 0.3)}}};
+  dpa::TransitionData transitions(1);
+  transitions.append(0, at(0.5), at(1.0), -1);  // 0.7, above 0.3 and a failure of 0: a hit
+  transitions.append(0, at(0.5), at(0.0), -1);  // 0.3: not the most likely
+  transitions.append(0, at(0.0), at(0.5), -1);  // 0.5, tied with cell 2: not a hit
+  const auto f = dpa::agent::score_model(model, dpa::InitiationData(1), transitions, 1);
+  CHECK(f.transitions_grounded == 3);
+  CHECK(f.top1_hits == 1);
+  CHECK(f.impossible == 0);
+  CHECK(f.effect_mean_log_probability() == Approx((std::log(0.7) + std::log(0.3) + std::log(0.5)) / 3));
+}
+
 TEST_CASE("score_model: a figure without data is NaN, not a number that looks measured", "[fidelity]") {
   const CorridorModel model;
   const auto f = dpa::agent::score_model(model, dpa::InitiationData(1), dpa::TransitionData(1), 2);

@@ -137,10 +137,11 @@ inline std::vector<Index> consecutive_groups(const PointsView& states, Points& d
 }  // namespace detail
 
 // Scores `m` on data it was not built from. Rows of options with ids >= `known_options` (found after
-// the model was built) are left out. The effect prediction for a transition is the uniform mixture
-// of the outcome distributions of the option's actions applicable in its symbolic start state (the
-// model does not say which of several the world will follow); a failure outcome predicts "failed",
-// which no observed transition is.
+// the model was built) are left out. The effect prediction for a transition combines the option's
+// actions applicable in its symbolic start state: each action's non-failure outcomes are the chance
+// that the world follows its partition, and one execution follows one partition, so their masses
+// add (scaled down to 1 where they exceed it, as classifier scores of overlapping partitions can);
+// what is left predicts "failed", which no observed transition is.
 template <typename Model>
 ModelFidelity score_model(const Model& m, const InitiationData& initiation, const TransitionData& transitions,
                           OptionId known_options) {
@@ -202,19 +203,19 @@ ModelFidelity score_model(const Model& m, const InitiationData& initiation, cons
       std::sort(end.begin(), end.end());
       // The predicted distribution over next symbolic states (failure as one state of its own).
       std::vector<std::pair<std::vector<int>, double>> predicted;
-      double failed = 0;
-      const double share = 1.0 / static_cast<double>(acts.size());
+      double mass = 0;
       for (std::size_t k : acts)
         for (const auto& outcome : m.action(k).outcomes) {
-          if (outcome.failure()) {
-            failed += share * outcome.probability;
-            continue;
-          }
+          if (outcome.failure()) continue;
+          mass += outcome.probability;
           auto next = detail::apply_outcome(start, outcome);
           auto it = std::find_if(predicted.begin(), predicted.end(), [&](const auto& p) { return p.first == next; });
-          if (it == predicted.end()) predicted.emplace_back(std::move(next), share * outcome.probability);
-          else it->second += share * outcome.probability;
+          if (it == predicted.end()) predicted.emplace_back(std::move(next), outcome.probability);
+          else it->second += outcome.probability;
         }
+      if (mass > 1)
+        for (auto& p : predicted) p.second /= mass;
+      const double failed = std::max(0.0, 1 - mass);
       double p_observed = 0, best_other = failed;
       for (const auto& [next, p] : predicted) {
         if (next == end) p_observed = p;
