@@ -75,6 +75,28 @@ TEST_CASE("A target's symbols hold in the target and nowhere else that was visit
   }
 }
 
+TEST_CASE("Under the support rule a translation describes the target itself, not its ball's neighbours",
+          "[state_to_symbols]") {
+  const auto& w = world();
+  // A ball allowed to grow past the corridor's cell spacing (0.4) holds the neighbouring cells too,
+  // and their symbols score as well as the target's own: the first in enumeration order wins.
+  Translator ball({.max_epsilon = 0.6}, knn1());
+  Translator described({.max_epsilon = 0.6, .search = {.require_support = true}}, knn1());
+  const auto visited = dpa::agent::detail::visited_states(w.td);
+  int wrong_without = 0;
+  for (const State& target : {State{{0.5, 1.0}}, State{{0.9, 1.0}}, State{{0.5, 0.0}}, State{{0.1, 1.0}}}) {
+    dpa::Rng a(3), b(3);
+    const auto loose = ball.translate(target, w.model, visited, a);
+    const auto held = described.translate(target, w.model, visited, b);
+    REQUIRE(loose);
+    REQUIRE(held);
+    CHECK(loose->epsilon > 0.4);
+    for (int s : loose->symbols) wrong_without += !w.model.holds(s, target);
+    for (int s : held->symbols) CHECK(w.model.holds(s, target));
+  }
+  CHECK(wrong_without > 0);  // the premise: without the rule some translation missed its target
+}
+
 TEST_CASE("The reset state translated over all factors gives the start symbols", "[state_to_symbols]") {
   const auto& w = world();
   Translator translate({}, knn1());

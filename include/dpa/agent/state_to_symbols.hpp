@@ -55,7 +55,8 @@ struct StateToSymbolsConfig {
   bool producible_only = false;
   // Bounds of the conjunction search: the same pruning, product cap and beam as operator grounding.
   // m, the samples per candidate, is the symbols' own fixed sample count (SymbolConfig::samples,
-  // 100 by default): scores then come from the same samples the grounding used.
+  // 100 by default): scores then come from the same samples the grounding used. With
+  // require_support, a factor's candidates are the symbols that hold at the target, where any does.
   abstraction::GroundingConfig search{};
 };
 
@@ -253,7 +254,7 @@ public:
     // 4. the bounded subset search, scored on the ball's real states for the unsearched variables.
     const Points context = abstraction::gather(visited, pos_cols);
     auto scorer = [&](const Points& X) { return Eigen::VectorXd(c.probabilities(X)); };
-    const std::vector<char> allowed = config_.producible_only ? producible_symbols(model) : std::vector<char>{};
+    const std::vector<char> allowed = candidate_symbols(target, model, out.factors);
     auto search = [&](const std::vector<int>& fs) {
       return abstraction::find_conjunctions(scorer, fs, factors, model.vocabulary(), context, config_.min_score - 1e-12,
                                             config_.search, &out.search, allowed);
@@ -293,6 +294,28 @@ public:
   }
 
 private:
+  // One flag per symbol, or none (every symbol): producible_only's symbols and, under the search's
+  // support rule, on each factor where one of them holds at the target, only those. The ball grows
+  // until it holds min_positives states and then reaches neighbouring floors, so a symbol holding in
+  // one of its states is no evidence that it describes the target; the target itself is.
+  template <typename Model, typename Derived>
+  std::vector<char> candidate_symbols(const Eigen::MatrixBase<Derived>& target, const Model& model,
+                                      const std::vector<int>& searched) const {
+    std::vector<char> out = config_.producible_only ? producible_symbols(model) : std::vector<char>{};
+    if (!config_.search.require_support) return out;
+    if (out.empty()) out.assign(model.symbol_count(), 1);
+    const State at = target.template cast<Scalar>();
+    for (int f : searched) {
+      std::vector<int> holding;
+      for (int id : model.vocabulary().on_factor(f))
+        if (out[static_cast<std::size_t>(id)] && model.vocabulary()[static_cast<std::size_t>(id)].holds(at)) holding.push_back(id);
+      if (holding.empty()) continue;  // nothing describes the target there: the ball decides
+      for (int id : model.vocabulary().on_factor(f)) out[static_cast<std::size_t>(id)] = 0;
+      for (int id : holding) out[static_cast<std::size_t>(id)] = 1;
+    }
+    return out;
+  }
+
   StateToSymbolsConfig config_;
   Classifier prototype_;
 };
