@@ -35,6 +35,21 @@ struct IntervalSymbol {
   }
 };
 
+// An outcome that moves from cell `from` to cell `to` with probability p, and a failure outcome.
+dpa::abstraction::GroundedOutcome to_cell(int from, int to, double p) {
+  dpa::abstraction::GroundedOutcome o;
+  o.outcome = 0;
+  o.probability = p;
+  o.add = {to};
+  o.del = {from};
+  return o;
+}
+dpa::abstraction::GroundedOutcome failed(double p) {
+  dpa::abstraction::GroundedOutcome o;
+  o.probability = p;
+  return o;
+}
+
 // The corridor x in {0, 0.5, 1} with one symbol per cell (0, 1, 2) and two options: right (0) and
 // left (1). The model says: right from cell 0 reaches cell 1; right from cell 1 reaches cell 2 half
 // the time and fails otherwise; left from cell 2 reaches cell 1. It knows nothing of left elsewhere.
@@ -48,20 +63,10 @@ struct CorridorModel {
 
   CorridorModel() {
     using dpa::abstraction::GroundedAction;
-    using dpa::abstraction::GroundedOutcome;
-    auto move = [](int from, int to, double p) {
-      GroundedOutcome o;
-      o.outcome = 0;
-      o.probability = p;
-      o.add = {to};
-      o.del = {from};
-      return o;
-    };
-    GroundedOutcome failure;
-    failure.probability = 0.5;
-    actions_.push_back(GroundedAction{0, 0, 0, 0, {0}, 1.0, {move(0, 1, 1.0)}});
-    actions_.push_back(GroundedAction{1, 0, 1, 1, {1}, 0.5, {failure, move(1, 2, 0.5)}});
-    actions_.push_back(GroundedAction{2, 1, 2, 0, {2}, 1.0, {move(2, 1, 1.0)}});
+    const auto failure = failed(0.5);
+    actions_.push_back(GroundedAction{0, 0, 0, 0, {0}, 1.0, {to_cell(0, 1, 1.0)}});
+    actions_.push_back(GroundedAction{1, 0, 1, 1, {1}, 0.5, {failure, to_cell(1, 2, 0.5)}});
+    actions_.push_back(GroundedAction{2, 1, 2, 0, {2}, 1.0, {to_cell(2, 1, 1.0)}});
   }
   std::size_t symbol_count() const { return symbols.size(); }
   const IntervalSymbol& symbol(int id) const { return symbols[static_cast<std::size_t>(id)]; }
@@ -119,29 +124,15 @@ TEST_CASE("score_model: precondition and effect figures on a corridor computed b
 
 TEST_CASE("score_model: the actions of one option's partitions predict together, their masses added", "[fidelity]") {
   using dpa::abstraction::GroundedAction;
-  using dpa::abstraction::GroundedOutcome;
-  auto outcome = [](int from, int to, double p) {
-    GroundedOutcome o;
-    o.outcome = 0;
-    o.probability = p;
-    o.add = {to};
-    o.del = {from};
-    return o;
-  };
-  auto failure = [](double p) {
-    GroundedOutcome o;
-    o.probability = p;
-    return o;
-  };
   CorridorModel model;
   // Right from cell 1 follows one partition to cell 2 (0.7 of its executions) and another back to
   // cell 0 (0.3); each action fails where the other partition's effect happens. Right from cell 0
   // has two actions that each claim certainty (classifier scores of overlapping partitions): their
   // masses sum to 2 and are scaled to 0.5 each.
-  model.actions_ = {GroundedAction{0, 0, 0, 0, {0}, 1.0, {outcome(0, 1, 1.0)}},
-                    GroundedAction{1, 0, 3, 3, {0}, 1.0, {outcome(0, 2, 1.0)}},
-                    GroundedAction{2, 0, 1, 1, {1}, 0.7, {failure(0.3), outcome(1, 2, 0.7)}},
-                    GroundedAction{3, 0, 2, 2, {1}, 0.3, {failure(0.7), outcome(1, 0, 0.3)}}};
+  model.actions_ = {GroundedAction{0, 0, 0, 0, {0}, 1.0, {to_cell(0, 1, 1.0)}},
+                    GroundedAction{1, 0, 3, 3, {0}, 1.0, {to_cell(0, 2, 1.0)}},
+                    GroundedAction{2, 0, 1, 1, {1}, 0.7, {failed(0.3), to_cell(1, 2, 0.7)}},
+                    GroundedAction{3, 0, 2, 2, {1}, 0.3, {failed(0.7), to_cell(1, 0, 0.3)}}};
   dpa::TransitionData transitions(1);
   transitions.append(0, at(0.5), at(1.0), -1);  // 0.7, above 0.3 and a failure of 0: a hit
   transitions.append(0, at(0.5), at(0.0), -1);  // 0.3: not the most likely
