@@ -83,6 +83,7 @@ struct Protocol {
   int replan_runs = 20;
   int target_attempts = 21;
   double sigma = 0.1;
+  int novelty_width = dpa::agent::NoveltyGoalBabblingConfig{}.width;
   // The rules in which the program departs from the reference (model_rules.hpp: on by default,
   // --reference-rules turns them off); require_support also applies to the goal translation.
   dpa_examples::ModelRules model;
@@ -101,9 +102,9 @@ struct Protocol {
     // The opt-in rules are named only when on. Grids measured before the goal-state translation
     // existed have no goal_states entry, so they are not resumed with it (their cycles had none).
     return fmt::format("dpa_eps={} dpa_steps={} d_eps={} d_steps={} check_runs={} replan_runs={} target_attempts={} "
-                       "sigma={} planner=astar-hmax-most-likely{}{}{}{}{}{}{}{}{}{}{}{}",
+                       "sigma={} novelty_width={} planner=astar-hmax-most-likely{}{}{}{}{}{}{}{}{}{}{}{}",
                        dpa_eps, dpa_steps > 0 ? std::to_string(dpa_steps) : "paper", d_eps, d_steps, check_runs,
-                       replan_runs, target_attempts, sigma, model.resolve_conflicts ? " resolve_conflicts" : "",
+                       replan_runs, target_attempts, sigma, novelty_width, model.resolve_conflicts ? " resolve_conflicts" : "",
                        model.require_support ? " require_support" : "",
                        model.joint_support ? " joint_support" : "",
                        goal_states > 0 ? fmt::format(" goal_states={}", goal_states) : "",
@@ -172,7 +173,7 @@ void with_loop(const std::string& strategy, Game game, const Protocol& p, int st
   if (strategy == "AB") with_selector_loop(dpa::agent::ActionBabbling{}, std::move(game), p, steps, body);
   else if (strategy == "GB") with_selector_loop(dpa::agent::GoalBabbling{}, std::move(game), p, steps, body);
   else if (strategy == "DB") with_selector_loop(dpa::agent::DistanceGoalBabbling({.sigma = p.sigma}), std::move(game), p, steps, body);
-  else with_selector_loop(dpa::agent::NoveltyGoalBabbling{}, std::move(game), p, steps, body);
+  else with_selector_loop(dpa::agent::NoveltyGoalBabbling({.width = p.novelty_width}), std::move(game), p, steps, body);
 }
 
 void check_protocol(const Protocol& p, int cycles) {
@@ -181,6 +182,8 @@ void check_protocol(const Protocol& p, int cycles) {
     dpa::fail("--dpa-eps ({}) must be >= 1, --dpa-steps ({}), --d-eps ({}) and --d-steps ({}) >= 0", p.dpa_eps,
               p.dpa_steps, p.d_eps, p.d_steps);
   if (!(p.sigma >= 0)) dpa::fail("--sigma {}: must be >= 0", p.sigma);
+  if (p.novelty_width != 1 && p.novelty_width != 2)
+    dpa::fail("--novelty-width {}: must be 1 (single symbols) or 2 (pairs of symbols)", p.novelty_width);
   if (p.goal_states < 0) dpa::fail("--goal-states {}: must be >= 0", p.goal_states);
   if (p.model.reuse_sigmoid && !(p.model.reuse_settings > 0))
     dpa::fail("--reuse-sigmoid needs --reuse-settings G > 0 (it keeps the sigmoid of a reused precondition)");
@@ -800,6 +803,7 @@ int main(int argc, char** argv) {
     cmd->add_option("--check-runs", p.check_runs, "open-loop executions of the task plan per cycle");
     cmd->add_option("--replan-runs", p.replan_runs, "closed-loop (replanning) executions per cycle");
     cmd->add_option("--sigma", p.sigma, "distance babbling noise per dimension");
+    cmd->add_option("--novelty-width", p.novelty_width, "novelty babbling counts single symbols (1) or pairs (2)");
     auto& rules = rule_options.emplace_back(*cmd, p.model);
     rules.flag("--narrow-goal", p.narrow_goal, reference_loop().narrow_model_goal,
                "narrow the model's goal symbols with the end states that were not goals");

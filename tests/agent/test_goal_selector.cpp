@@ -163,13 +163,13 @@ TEST_CASE("Novelty babbling picks the rarest symbol where raw distance picks the
   const auto far = db.select(g.experience(), rng);
   REQUIRE(far);
   CHECK((*far - point(0.0, 0.1)).norm() < 1e-12);
-  // Novelty babbling: the lever up (held in 1 end state of 61) is the rarest non-start symbol.
+  // Novelty babbling: x at 0.8 with the lever up (held in 1 end state of 61) is the rarest pair.
   dpa::agent::NoveltyGoalBabbling nb;
   const auto lever = nb.select(g.experience(), rng);
   REQUIRE(lever);
   CHECK((*lever - point(0.8, 0.6)).norm() < 1e-12);
-  // Retries in the same cycle move on: x at 0.8 (11 states), then the far end (50), then nothing but
-  // start symbols is left.
+  // Retries in the same cycle move on: x at 0.8 with the lever down (10 states), then the far end
+  // (50), then only pairs of start symbols are left, which never count.
   const auto next = nb.select(g.experience(), rng);
   REQUIRE(next);
   CHECK((*next)(0) == Approx(0.8));
@@ -184,19 +184,76 @@ TEST_CASE("Novelty babbling: a new cycle starts from the rarest symbol again; a 
   dpa::Rng rng(3);
   dpa::agent::NoveltyGoalBabbling nb;
   CHECK((*nb.select(g.experience(), rng) - point(0.8, 0.6)).norm() < 1e-12);
-  // The next cycle: more data (the lever pulled thirty times more); the symbols tried in the last
-  // cycle count again, and the lever up (31 states) is still rarer than x at 0.8 (41).
+  CHECK((*nb.select(g.experience(), rng) - point(0.8, 0.1)).norm() < 1e-12);
+  // The next cycle: more data (the lever pulled thirty times more); the pairs tried in the last
+  // cycle count again, and x at 0.8 with the lever down (10 states) is now rarer than with it up (31).
   for (int k = 0; k < 30; ++k) {
     g.t.append(0, point(0.9, 0.1), point(0.8, 0.6), -1.0, 0);
     g.ends.push_back({2, 4});
   }
-  const auto target = nb.select(g.experience(), rng);
-  REQUIRE(target);
-  CHECK((*target)(0) == Approx(0.8));
-  CHECK((*target)(1) == Approx(0.6));
+  CHECK((*nb.select(g.experience(), rng) - point(0.8, 0.1)).norm() < 1e-12);
+  // Counting single symbols, the lever up (31 states) is still rarer than x at 0.8 (41).
+  dpa::agent::NoveltyGoalBabbling singles({.width = 1});
+  CHECK((*singles.select(g.experience(), rng) - point(0.8, 0.6)).norm() < 1e-12);
   // The view must cover every transition.
   const dpa::agent::Experience partial{g.t, std::nullopt, std::span(g.ends).first(3), g.start};
   CHECK_THROWS_AS(nb.select(partial, rng), dpa::Error);
+}
+
+namespace {
+
+// The gold carried home, seen through a model: state (x, gold), reset at x = 0.9 without the gold.
+// Symbols: x at 0.9 (0, start), 0.0 (1, where the gold lies), 0.5 (2); gold not held (3, start),
+// held (4). The gold has been carried about at the far end (20 end states) and in the middle (5);
+// twice it came home (0.9, 1), the goal.
+struct Carried {
+  dpa::TransitionData t{2};
+  std::vector<std::vector<int>> ends;
+  std::vector<int> start{0, 3};
+  Carried() {
+    t.begin_episode(0, point(0.9, 0.0));
+    auto add = [&](double x, double gold, std::vector<int> symbols, int times) {
+      for (int k = 0; k < times; ++k) {
+        t.append(0, point(0.9, 0.0), point(x, gold), -1.0, 0);
+        ends.push_back(symbols);
+      }
+    };
+    add(0.5, 0.0, {2, 3}, 40);
+    add(0.0, 0.0, {1, 3}, 10);
+    add(0.0, 1.0, {1, 4}, 20);
+    add(0.5, 1.0, {2, 4}, 5);
+    add(0.9, 1.0, {0, 4}, 2);
+    add(0.9, 0.0, {0, 3}, 30);  // back home without it: start symbols only, never counted
+  }
+  dpa::agent::Experience experience() const { return {t, std::nullopt, ends, start}; }
+};
+
+}  // namespace
+
+TEST_CASE("Novelty babbling counts pairs of symbols: the gold at home is rare where the gold alone is not", "[goal_selector]") {
+  const Carried c;
+  dpa::Rng rng(11);
+  // Pairs: gold held at the start position (2 end states) is the rarest, then gold held in the
+  // middle (5), then the far end without it (10).
+  dpa::agent::NoveltyGoalBabbling pairs;
+  CHECK(pairs.config().width == 2);
+  CHECK((*pairs.select(c.experience(), rng) - point(0.9, 1.0)).norm() < 1e-12);
+  CHECK((*pairs.select(c.experience(), rng) - point(0.5, 1.0)).norm() < 1e-12);
+  CHECK((*pairs.select(c.experience(), rng) - point(0.0, 0.0)).norm() < 1e-12);
+  // Single symbols: the gold (27 end states) is the rarest non-start symbol, and the target is any
+  // of its 27 end states, so home is drawn about 2 times in 27.
+  int home = 0;
+  const int draws = 270;
+  for (int k = 0; k < draws; ++k) {
+    dpa::agent::NoveltyGoalBabbling singles({.width = 1});
+    const auto s = singles.select(c.experience(), rng);
+    REQUIRE(s);
+    CHECK((*s)(1) == Approx(1.0));
+    home += (*s)(0) == Approx(0.9);
+  }
+  CHECK(home > 0);
+  CHECK(home < draws / 4);
+  CHECK_THROWS_WITH(dpa::agent::NoveltyGoalBabbling({.width = 3}), Catch::Contains("width 3"));
 }
 
 }  // namespace test_goal_selector

@@ -1,14 +1,16 @@
 // Goal selectors (intrinsic motivation, the paper's goal babbling): each cycle the agent asks one for a
 // low-level target state; a plan to it (ω^EX) pushes the next cycle's exploration towards that state.
 // Action babbling never proposes one; goal babbling picks a visited state; distance babbling the far
-// one; novelty babbling one holding the symbol the agent has seen least.
+// one; novelty babbling one holding the symbols (pairs of them) the agent has seen least.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <optional>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "dpa/core/concepts.hpp"
@@ -154,17 +156,32 @@ private:
 };
 
 // NB: novelty babbling, count-based exploration at the symbolic level (the visit counts of
-// Strehl & Littman's MBIE-EB and Bellemare et al.'s pseudo-counts, over the model's symbols instead
-// of states). Each symbol's count is the number of recorded end states in which the model observes
-// it; the target is an end state holding the least visited symbol that is not a start symbol (ties
-// drawn uniformly). Raw distance says a corridor's far end is worth more than a pulled lever a few
+// Strehl & Littman's MBIE-EB and Bellemare et al.'s pseudo-counts, over conjunctions of the model's
+// symbols instead of states, as width-based novelty counts tuples of atoms). A conjunction's count is
+// the number of recorded end states in which the model observes all its symbols; the target is an
+// end state holding the least visited one (ties drawn uniformly), conjunctions made only of start
+// symbols never count. Raw distance says a corridor's far end is worth more than a pulled lever a few
 // cells away; a count says the lever's new position, held in three states of thousands, is the
 // frontier, and once it has been reached often the next rarest thing is. Within one cycle each
-// further call (the loop retries when a target has no plan) moves on to the next rarest symbol.
-// No setting: the argmax of any decreasing bonus of the count (1/sqrt(n), 1/n) is the same.
+// further call (the loop retries when a target has no plan) moves on to the next rarest conjunction.
+// The argmax of any decreasing bonus of the count (1/sqrt(n), 1/n) is the same, so the one setting
+// is the conjunctions' size.
+struct NoveltyGoalBabblingConfig {
+  // 2: pairs of symbols on different factors. A symbol of the goal state that has been carried
+  // about (the gold in the bag) stops being rare on its own, while "the gold on this floor" is new
+  // on each floor climbed with it, and "the gold at the start" is the goal. 1: single symbols.
+  int width = 2;
+};
+
 class NoveltyGoalBabbling {
 public:
   static constexpr bool wants_symbols = true;
+
+  explicit NoveltyGoalBabbling(NoveltyGoalBabblingConfig config = {}) : config_(config) {
+    if (config_.width != 1 && config_.width != 2)
+      fail("NoveltyGoalBabbling: width {} must be 1 (single symbols) or 2 (pairs)", config_.width);
+  }
+  const NoveltyGoalBabblingConfig& config() const { return config_; }
 
   std::optional<State> select(const Experience& e, Rng& rng) {
     const auto& t = e.transitions;
@@ -172,47 +189,71 @@ public:
       fail("NoveltyGoalBabbling: {} observed end states for {} transitions (the loop must pass the model's view)",
            e.end_symbols.size(), t.size());
     if (t.size() == 0) return std::nullopt;
-    if (t.size() != data_size_) {  // a new cycle: forget the symbols tried in the last one
+    if (t.size() != data_size_) {  // a new cycle: forget the conjunctions tried in the last one
       data_size_ = t.size();
       tried_.clear();
     }
-    std::vector<Index> counts;
-    for (const auto& row : e.end_symbols)
-      for (int id : row)
-        if (id >= 0) {
-          if (static_cast<std::size_t>(id) >= counts.size()) counts.resize(static_cast<std::size_t>(id) + 1, 0);
-          ++counts[static_cast<std::size_t>(id)];
-        }
-    auto excluded = [&](int id) {
-      return std::find(e.start_symbols.begin(), e.start_symbols.end(), id) != e.start_symbols.end() ||
-             std::find(tried_.begin(), tried_.end(), id) != tried_.end();
+    auto is_start = [&](int id) {
+      return std::find(e.start_symbols.begin(), e.start_symbols.end(), id) != e.start_symbols.end();
     };
-    // The rarest symbol not yet tried, then the rows whose end states hold it.
-    int rarest = -1;
-    for (std::size_t id = 0; id < counts.size(); ++id)
-      if (counts[id] > 0 && !excluded(static_cast<int>(id)) &&
-          (rarest < 0 || counts[id] < counts[static_cast<std::size_t>(rarest)]))
-        rarest = static_cast<int>(id);
-    if (rarest < 0) return std::nullopt;
-    tried_.push_back(rarest);
+    // Counts of the conjunctions held in each end state, keyed (a, b) with a < b; a single symbol
+    // is (a, -1).
+    std::map<Key, Index> counts;
+    for (const auto& row : e.end_symbols) for_each_key(row, is_start, [&](Key k) { ++counts[k]; });
+    // The rarest conjunction not yet tried (ties drawn uniformly), then the rows whose end states hold it.
+    std::vector<Key> rarest;
+    Index least = std::numeric_limits<Index>::max();
+    for (const auto& [key, n] : counts) {
+      if (std::find(tried_.begin(), tried_.end(), key) != tried_.end() || n > least) continue;
+      if (n < least) rarest.clear();
+      least = n;
+      rarest.push_back(key);
+    }
+    if (rarest.empty()) return std::nullopt;
+    const Key chosen = rarest[static_cast<std::size_t>(uniform_below(rng, rarest.size()))];
+    tried_.push_back(chosen);
     std::vector<Index> rows;
     for (Index r = 0; r < t.size(); ++r) {
-      const auto& row = e.end_symbols[static_cast<std::size_t>(r)];
-      if (std::find(row.begin(), row.end(), rarest) != row.end()) rows.push_back(r);
+      bool holds = false;
+      for_each_key(e.end_symbols[static_cast<std::size_t>(r)], is_start, [&](Key k) { holds = holds || k == chosen; });
+      if (holds) rows.push_back(r);
     }
     const Index pick = rows[static_cast<std::size_t>(uniform_below(rng, rows.size()))];
     return State(t.next_state(pick));
   }
 
-  // Saves or restores the symbols tried in the current cycle (checkpoints, core/archive.hpp).
+  // Saves or restores the conjunctions tried in the current cycle (checkpoints, core/archive.hpp).
   template <typename Archive>
   void serialize(Archive& ar) {
-    ar(data_size_, tried_);
+    std::vector<int> flat;
+    for (const auto& [a, b] : tried_) flat.insert(flat.end(), {a, b});
+    ar(config_.width, data_size_, flat);
+    if (flat.size() % 2 != 0) fail("NoveltyGoalBabbling: a saved list of {} symbol ids is not one of pairs", flat.size());
+    tried_.clear();
+    for (std::size_t i = 0; i < flat.size(); i += 2) tried_.emplace_back(flat[i], flat[i + 1]);
   }
 
 private:
+  using Key = std::pair<int, int>;
+
+  // Calls f with every conjunction an end state holds that is not made of start symbols only.
+  template <typename IsStart, typename F>
+  void for_each_key(const std::vector<int>& row, const IsStart& is_start, F&& f) const {
+    for (std::size_t i = 0; i < row.size(); ++i) {
+      if (row[i] < 0) continue;
+      if (config_.width == 1) {
+        if (!is_start(row[i])) f(Key{row[i], -1});
+        continue;
+      }
+      for (std::size_t j = i + 1; j < row.size(); ++j)
+        if (row[j] >= 0 && row[j] != row[i] && !(is_start(row[i]) && is_start(row[j])))
+          f(Key{std::min(row[i], row[j]), std::max(row[i], row[j])});
+    }
+  }
+
+  NoveltyGoalBabblingConfig config_;
   Index data_size_ = -1;
-  std::vector<int> tried_;
+  std::vector<Key> tried_;
 };
 
 static_assert(GoalSelector<ActionBabbling, Experience>);
