@@ -130,27 +130,33 @@ TEST_CASE("Distance babbling is reproducible for a seed and rejects bad settings
 
 namespace {
 
-// A gated corridor seen through a model: state (x, lever), reset at x = 0.9 with the lever down
-// (0.1). Fifty walks ended at the corridor's far end (0.0, 0.1), ten at the lever (0.8, 0.1), and one
-// pull of the lever succeeded once (0.8, 0.6), the state that opens the way on. Symbols: x at 0.9
-// (0, start), 0.0 (1), 0.8 (2); lever down (3, start), up (4).
-struct Gated {
+// A history of end states seen through a model: state (x, y), every walk from the reset, and the
+// symbols the model observes at each end state (one per factor); the reset's symbols are start[].
+struct SeenHistory {
   dpa::TransitionData t{2};
   std::vector<std::vector<int>> ends;
   std::vector<int> start{0, 3};
-  Gated() {
-    t.begin_episode(0, point(0.9, 0.1));
-    auto add = [&](double x, double lever, std::vector<int> symbols, int times) {
-      for (int k = 0; k < times; ++k) {
-        t.append(0, point(0.9, 0.1), point(x, lever), -1.0, 0);
-        ends.push_back(symbols);
-      }
-    };
+  dpa::State reset;
+  explicit SeenHistory(dpa::State reset_state) : reset(std::move(reset_state)) { t.begin_episode(0, reset); }
+  void add(double x, double y, std::vector<int> symbols, int times) {
+    for (int k = 0; k < times; ++k) {
+      t.append(0, reset, point(x, y), -1.0, 0);
+      ends.push_back(symbols);
+    }
+  }
+  dpa::agent::Experience experience() const { return {t, std::nullopt, ends, start}; }
+};
+
+// A gated corridor: state (x, lever), reset at x = 0.9 with the lever down (0.1). Fifty walks ended
+// at the corridor's far end (0.0, 0.1), ten at the lever (0.8, 0.1), and one pull of the lever
+// succeeded once (0.8, 0.6), the state that opens the way on. Symbols: x at 0.9 (0, start), 0.0 (1),
+// 0.8 (2); lever down (3, start), up (4).
+struct Gated : SeenHistory {
+  Gated() : SeenHistory(point(0.9, 0.1)) {
     add(0.0, 0.1, {1, 3}, 50);
     add(0.8, 0.1, {2, 3}, 10);
     add(0.8, 0.6, {2, 4}, 1);
   }
-  dpa::agent::Experience experience() const { return {t, std::nullopt, ends, start}; }
 };
 
 }  // namespace
@@ -206,18 +212,8 @@ namespace {
 // Symbols: x at 0.9 (0, start), 0.0 (1, where the gold lies), 0.5 (2); gold not held (3, start),
 // held (4). The gold has been carried about at the far end (20 end states) and in the middle (5);
 // twice it came home (0.9, 1), the goal.
-struct Carried {
-  dpa::TransitionData t{2};
-  std::vector<std::vector<int>> ends;
-  std::vector<int> start{0, 3};
-  Carried() {
-    t.begin_episode(0, point(0.9, 0.0));
-    auto add = [&](double x, double gold, std::vector<int> symbols, int times) {
-      for (int k = 0; k < times; ++k) {
-        t.append(0, point(0.9, 0.0), point(x, gold), -1.0, 0);
-        ends.push_back(symbols);
-      }
-    };
+struct Carried : SeenHistory {
+  Carried() : SeenHistory(point(0.9, 0.0)) {
     add(0.5, 0.0, {2, 3}, 40);
     add(0.0, 0.0, {1, 3}, 10);
     add(0.0, 1.0, {1, 4}, 20);
@@ -225,7 +221,6 @@ struct Carried {
     add(0.9, 1.0, {0, 4}, 2);
     add(0.9, 0.0, {0, 3}, 30);  // back home without it: start symbols only, never counted
   }
-  dpa::agent::Experience experience() const { return {t, std::nullopt, ends, start}; }
 };
 
 }  // namespace
