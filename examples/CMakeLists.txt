@@ -86,6 +86,10 @@ if(DPA_BUILD_TESTS)
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game>
                    -DGRID=${CMAKE_CURRENT_SOURCE_DIR}/results/require-support-domains-1-2/grid.txt -DARGS=--reference-rules
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_settings.cmake)
+  add_test(NAME "examples: treasure_game's default novelty babbling is that of the committed NB grid"
+           COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game>
+                   -DGRID=${CMAKE_CURRENT_SOURCE_DIR}/results/novelty-pairs/domain1-NB/grid.txt "-DARGS=--strategies;NB"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_settings.cmake)
   # experiment --maps: a user's map is a world of its own, and a changed map is another grid.
   add_test(NAME "examples: treasure_game experiment --maps runs a map file as its own world and refuses it once changed"
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game> -DMAP=${CMAKE_CURRENT_SOURCE_DIR}/maps/domain1.map

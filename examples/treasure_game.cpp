@@ -97,14 +97,17 @@ struct Protocol {
   int steps_for(int domain) const {
     return dpa_steps > 0 ? dpa_steps : domain > 0 ? tg::paper_dpa_steps[domain - 1] : 150;
   }
-  // What changes results; stored in the experiment's grid.txt so that resuming checks it.
-  std::string describe() const {
+  // What changes results; stored in the experiment's grid.txt so that resuming checks it. The
+  // novelty width is named in grids with novelty babbling (`novelty`), the only strategy it changes.
+  std::string describe(bool novelty) const {
     // The opt-in rules are named only when on. Grids measured before the goal-state translation
     // existed have no goal_states entry, so they are not resumed with it (their cycles had none).
     return fmt::format("dpa_eps={} dpa_steps={} d_eps={} d_steps={} check_runs={} replan_runs={} target_attempts={} "
-                       "sigma={} novelty_width={} planner=astar-hmax-most-likely{}{}{}{}{}{}{}{}{}{}{}{}",
+                       "sigma={}{} planner=astar-hmax-most-likely{}{}{}{}{}{}{}{}{}{}{}{}",
                        dpa_eps, dpa_steps > 0 ? std::to_string(dpa_steps) : "paper", d_eps, d_steps, check_runs,
-                       replan_runs, target_attempts, sigma, novelty_width, model.resolve_conflicts ? " resolve_conflicts" : "",
+                       replan_runs, target_attempts, sigma,
+                       novelty ? fmt::format(" novelty_width={}", novelty_width) : "",
+                       model.resolve_conflicts ? " resolve_conflicts" : "",
                        model.require_support ? " require_support" : "",
                        model.joint_support ? " joint_support" : "",
                        goal_states > 0 ? fmt::format(" goal_states={}", goal_states) : "",
@@ -519,11 +522,12 @@ dpa::agent::Grid make_grid(const ExperimentArgs& a, const GridWorlds& worlds) {
   g.cycles = a.cycles;
   g.seed = a.seed;
   g.columns = metric_columns();
-  g.settings = a.protocol.describe() + worlds.settings;
+  const bool novelty = std::find(g.strategies.begin(), g.strategies.end(), "NB") != g.strategies.end();
+  g.settings = a.protocol.describe(novelty) + worlds.settings;
   g.build = build_id;
   // Novelty babbling takes distance babbling's seeds, so that each of its trials pairs with the DB
   // trial that starts alike (treasure_game compare --pair DB=NB).
-  if (std::find(g.strategies.begin(), g.strategies.end(), "NB") != g.strategies.end()) g.seed_as.emplace_back("NB", "DB");
+  if (novelty) g.seed_as.emplace_back("NB", "DB");
   g.validate();
   return g;
 }
