@@ -214,9 +214,9 @@ public:
     tried_.push_back(chosen);
     std::vector<Index> rows;
     for (Index r = 0; r < t.size(); ++r) {
-      bool holds = false;
-      for_each_key(e.end_symbols[static_cast<std::size_t>(r)], is_start, [&](Key k) { holds = holds || k == chosen; });
-      if (holds) rows.push_back(r);
+      const auto& row = e.end_symbols[static_cast<std::size_t>(r)];
+      auto has = [&](int id) { return std::find(row.begin(), row.end(), id) != row.end(); };
+      if (has(chosen.first) && (chosen.second < 0 || has(chosen.second))) rows.push_back(r);
     }
     const Index pick = rows[static_cast<std::size_t>(uniform_below(rng, rows.size()))];
     return State(t.next_state(pick));
@@ -228,6 +228,7 @@ public:
     std::vector<int> flat;
     for (const auto& [a, b] : tried_) flat.insert(flat.end(), {a, b});
     ar(config_.width, data_size_, flat);
+    if (config_.width != 1 && config_.width != 2) fail("NoveltyGoalBabbling: restored width {} is not 1 or 2", config_.width);
     if (flat.size() % 2 != 0) fail("NoveltyGoalBabbling: a saved list of {} symbol ids is not one of pairs", flat.size());
     tried_.clear();
     for (std::size_t i = 0; i < flat.size(); i += 2) tried_.emplace_back(flat[i], flat[i + 1]);
