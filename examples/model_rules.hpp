@@ -30,6 +30,7 @@ struct ModelRules {
   double reuse_settings = 0;       // PreconditionConfig::reuse_growth (0 = off: every build searches)
   bool reuse_sigmoid = false;      // PreconditionConfig::reuse_sigmoid
   double keep_agreement = 0;       // PreconditionConfig::keep_agreement (0 = off: refit every build)
+  bool whole_factors = false;      // PreconditionConfig::whole_factors
 
   ModelRules() : ModelRules(dpa::AbstractionConfig::recommended(), dpa::learn::PreconditionSvmConfig::recommended()) {}
   ModelRules(const dpa::AbstractionConfig& c, const dpa::learn::PreconditionSvmConfig& svm)
@@ -41,7 +42,8 @@ struct ModelRules {
         split_gap(c.partition.split_gap),
         reuse_settings(c.precondition.reuse_growth),
         reuse_sigmoid(c.precondition.reuse_sigmoid),
-        keep_agreement(c.precondition.keep_agreement) {}
+        keep_agreement(c.precondition.keep_agreement),
+        whole_factors(c.precondition.whole_factors) {}
 
   static ModelRules recommended() { return {}; }
   static ModelRules reference() {
@@ -60,6 +62,7 @@ struct ModelRules {
     config.precondition.reuse_growth = reuse_settings;
     config.precondition.reuse_sigmoid = reuse_sigmoid;
     config.precondition.keep_agreement = keep_agreement;
+    config.precondition.whole_factors = whole_factors;
     svm.resolve_conflicts = resolve_conflicts;
   }
 };
@@ -97,6 +100,8 @@ class RuleOptions {
           "keep the previous build's precondition unchanged where it labels at least this share of the new "
           "positives and of the new negatives right (0 = off, refit every build)")
         ->check(CLI::Range(0.0, 1.0));
+    flag("--whole-factors", rules.whole_factors, ref.whole_factors,
+         "a precondition reads every variable of each factor it selects a variable of");
     reuse_sigmoid_ = flag("--reuse-sigmoid", rules.reuse_sigmoid, ref.reuse_sigmoid,
                           "with --reuse-settings, keep the reused precondition's Platt sigmoid too (one SVM fit "
                           "instead of six); off when --reuse-settings is 0 unless given");

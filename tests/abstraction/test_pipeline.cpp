@@ -169,6 +169,41 @@ TEST_CASE("pipeline: the same seed gives the same text with 1 and 2 threads", "[
   CHECK(dpa::ppddl::to_text(one.domain()) == dpa::ppddl::to_text(c.model.domain()));
 }
 
+namespace {
+// The k-NN classifier with the variable-groups hook: it keeps the groups it is handed.
+struct GroupedKnn : dpa::test::KnnClassifier {
+  std::vector<std::vector<int>> groups;
+  bool handed = false;
+  void set_variable_groups(std::vector<std::vector<int>> g) { groups = std::move(g), handed = true; }
+};
+}  // namespace
+
+TEST_CASE("pipeline: with whole_factors each precondition's classifier is handed the build's factors",
+          "[abstraction][pipeline]") {
+  STATIC_REQUIRE(dpa::ClassifierTakesVariableGroups<GroupedKnn>);
+  const auto& c = corridor_model();
+  dpa::AbstractionConfig config;
+  config.option_names = {"right", "toggle"};
+  for (bool whole : {false, true}) {
+    config.precondition.whole_factors = whole;
+    dpa::Rng rng(5);
+    const auto m = dpa::AbstractionType<GroupedKnn, dpa::learn::GaussianKde, dpa::learn::Dbscan>(config).build(c.id, c.td, rng);
+    REQUIRE(m.factors().size() == 2);
+    Index fitted = 0;
+    for (std::size_t p = 0; p < m.partitions().size(); ++p) {
+      const auto* k = m.precondition(p).classifier();
+      if (!k) continue;
+      ++fitted;
+      CHECK(k->handed == whole);
+      if (whole) CHECK(k->groups == m.factors().factors());
+    }
+    CHECK(fitted >= 2);
+    // The factors are those of the model's effects, whichever way the classifier reads them.
+    CHECK(m.factors()[0] == dpa::Mask{0});
+    CHECK(m.factors()[1] == dpa::Mask{1});
+  }
+}
+
 TEST_CASE("pipeline: bad inputs are errors that say what is wrong", "[abstraction][pipeline]") {
   const auto& c = corridor_model();
   KnnAbstraction abstraction;

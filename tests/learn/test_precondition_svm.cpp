@@ -201,4 +201,60 @@ TEST_CASE("PreconditionSvm::fit_with reuses settings on more data without search
   CHECK_THROWS_WITH(bad.settings(), Catch::Contains("before fit"));
 }
 
+// A walk east of the middle needs a used key (a bolt the key opened): variable 0 is the position,
+// variables 1 and 2 the key's x and y, as the Treasure Game puts it: in place (0.07, 0.54), in the
+// bag (0.93, 0.92), used (-0.07, -0.08). The key in place was seen only west of the middle, where
+// nothing passes. Either key variable alone separates the bag from a used key.
+std::pair<Points, Labels> key_problem(Index n, dpa::Rng& rng) {
+  std::uniform_real_distribution<double> u(0, 1);
+  const double key[3][2] = {{0.07, 0.54}, {0.93, 0.92}, {-0.07, -0.08}};
+  Points X(3, n);
+  Labels y(n);
+  for (Index i = 0; i < n; ++i) {
+    const bool west = i % 2 == 0;
+    const int where = west ? static_cast<int>(i / 2 % 3) : 1 + static_cast<int>(i / 2 % 2);  // east: bag or used
+    X(0, i) = west ? 0.45 * u(rng) : 0.55 + 0.45 * u(rng);
+    X(1, i) = key[where][0];
+    X(2, i) = key[where][1];
+    y(i) = !west && where == 2;
+  }
+  return {X, y};
+}
+
+TEST_CASE("PreconditionSvm with variable groups reads whole groups: a key in place is not taken for a used one",
+          "[feature_selection]") {
+  STATIC_REQUIRE(dpa::ClassifierTakesVariableGroups<PreconditionSvm>);
+  dpa::Rng data_rng(5);
+  auto [X, y] = key_problem(600, data_rng);
+  // East of the middle with the key in place: never seen; the bolt is still locked.
+  dpa::State probe(3);
+  probe << 0.8, 0.07, 0.54;
+
+  dpa::Rng rng(1);
+  PreconditionSvm single;
+  single.fit(X, y, rng);
+  REQUIRE(single.features() == std::vector<int>{0, 1});  // one key variable stands for both
+  CHECK(single.probability(probe) > 0.5);  // in place and used lie 0.14 apart on it
+
+  dpa::Rng rng2(1);
+  PreconditionSvm grouped;
+  grouped.set_variable_groups({{0}, {1, 2}});
+  grouped.fit(X, y, rng2);
+  CHECK(grouped.features() == std::vector<int>{0, 1, 2});
+  CHECK(grouped.probability(probe) < 0.5);
+  CHECK(grouped.cv_balanced_accuracy() > 0.95);
+  // Settings reused under groups stay whole.
+  PreconditionSvm reused;
+  reused.set_variable_groups({{0}, {1, 2}});
+  dpa::Rng rng3(1);
+  reused.fit_with({{0, 1}, grouped.c(), grouped.gamma()}, X, y, rng3);
+  CHECK(reused.features() == std::vector<int>{0, 1, 2});
+
+  PreconditionSvm bad;
+  CHECK_THROWS_WITH(bad.set_variable_groups({{0, 1}, {1}}), Catch::Contains("variable 1 is in two groups"));
+  CHECK_THROWS_WITH(bad.set_variable_groups({{-1}}), Catch::Contains("negative"));
+  bad.set_variable_groups({{1, 4}});
+  CHECK_THROWS_WITH(bad.fit(X, y, rng), Catch::Contains("variable 4 of a 3-variable state"));
+}
+
 }  // namespace test_precondition_svm

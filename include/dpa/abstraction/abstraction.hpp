@@ -68,7 +68,8 @@ struct AbstractionConfig {
   // states, an action takes its outcomes from the rows where its precondition was seen, symbols are
   // one when each holds on half the other's samples, and a changed partition keeps its previous
   // precondition where that labels the new data right, or reuses its settings while its data grew
-  // by at most a quarter. Use it with learn::PreconditionSvmConfig::recommended().
+  // by at most a quarter, and a precondition reads whole factors. Use it with
+  // learn::PreconditionSvmConfig::recommended().
   static AbstractionConfig recommended() {
     AbstractionConfig c;
     c.grounding.require_support = true;
@@ -77,6 +78,7 @@ struct AbstractionConfig {
     c.precondition.reuse_growth = 0.25;
     c.precondition.reuse_sigmoid = true;
     c.precondition.keep_agreement = 0.99;
+    c.precondition.whole_factors = true;
     return c;
   }
 };
@@ -467,10 +469,22 @@ public:
       return m.partitions_[static_cast<std::size_t>(a)].size() > m.partitions_[static_cast<std::size_t>(b)].size();
     });
 
+    // The factors, from the outcomes' masks in canonical order (each outcome becomes one effect).
+    {
+      std::vector<Mask> masks;
+      for (const auto& p : m.partitions_)
+        for (const auto& o : p.outcomes) masks.push_back(o.mask);
+      m.factors_ = FactorSet(transitions.state_dim(), masks);
+    }
+
     // 2. preconditions, and the goal classifier as one more task.
     std::optional<GoalClassifier<Classifier>> goal_classifier;
     {
       Stopwatch w;
+      // PreconditionConfig::whole_factors: each precondition reads whole factors.
+      Classifier precondition_prototype = classifier_;
+      if constexpr (ClassifierTakesVariableGroups<Classifier>)
+        if (config_.precondition.whole_factors) precondition_prototype.set_variable_groups(m.factors_.factors());
       m.preconditions_.resize(m.partitions_.size());
       // Largest training sets first; the goal classifier (capped like the largest) leads.
       std::vector<Index> order{P};
@@ -493,7 +507,7 @@ public:
         with_context(m.partitions_[k], "precondition", [&] {
           m.preconditions_[k] = learn_precondition(
               transitions, initiation, std::span<const Partition>(m.partitions_).subspan(first, last - first), k - first,
-              classifier_, config_.precondition, r, before);
+              precondition_prototype, config_.precondition, r, before);
         });
       });
       for (const auto& p : m.preconditions_) {
@@ -521,10 +535,6 @@ public:
     // factor).
     {
       Stopwatch w;
-      std::vector<Mask> masks;
-      for (const auto& effects : m.effects_)
-        for (const auto& e : effects) masks.push_back(e.mask);
-      m.factors_ = FactorSet(transitions.state_dim(), masks);
       CandidateStreams streams(splitmix64(seed ^ 0x5359'4d42'4f4cULL));
       Rng fit = task_rng(seed, Stage::symbol, UINT64_MAX);
       m.start_symbols_ = add_start_symbols(m.vocabulary_, m.factors_, Points(transitions.initial_states()), density_,

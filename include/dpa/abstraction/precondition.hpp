@@ -52,6 +52,12 @@ struct PreconditionConfig {
   // are checked, drawn from the partition's stream.
   double keep_agreement = 0;
   Index keep_check_rows = 2000;
+  // Each precondition reads whole factors: the classifier is handed the build's factors
+  // (ClassifierTakesVariableGroups) and reads every variable of a factor it selects one of. The
+  // symbols a precondition is grounded in are over whole factors anyway. Off: the reference, whose
+  // selection may keep one variable of a factor, on which distinct situations can lie close. A
+  // classifier without the hook reads what it selects, as with this off.
+  bool whole_factors = false;
 };
 
 inline void check_precondition_config(const PreconditionConfig& c) {

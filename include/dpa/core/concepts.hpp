@@ -26,6 +26,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dpa/core/archive.hpp"
@@ -137,11 +138,19 @@ concept ProbabilisticClassifier = std::copy_constructible<C> && ClassifierFit<C>
 //                                          across builds. Without, every changed partition is fitted afresh.
 //   S calibrated_settings() const          the same with the fitted probability calibration, so that
 //                                          fit_with skips calibrating (PreconditionConfig::reuse_sigmoid).
+//   void set_variable_groups(std::vector<std::vector<int>>)
+//                                          variables that belong together (the build's factors): a fit
+//                                          reads all of a group or none of it (PreconditionConfig::
+//                                          whole_factors). Without it the classifier picks single variables.
 // A classifier-specific rule (such as learn::PreconditionSvmConfig::resolve_conflicts) belongs to that
 // classifier's own config; another classifier simply has no such rule.
 template <typename C>
 concept ClassifierFeatures = requires(const C& c) {
   { c.features() } -> std::convertible_to<std::vector<int>>;
+};
+template <typename C>
+concept ClassifierTakesVariableGroups = requires(C& c, std::vector<std::vector<int>> groups) {
+  c.set_variable_groups(std::move(groups));
 };
 template <typename C>
 concept ClassifierReusesSettings = requires(const C& c, C& m, const Points& X, const Labels& y, Rng& rng) {

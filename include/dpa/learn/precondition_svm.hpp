@@ -327,6 +327,7 @@ public:
       Rng shuffles(rng());  // one draw, so the later draws do not depend on how many shuffles ran
       features_ = resolve_label_conflicts(X, y, features_, config_.conflicts, shuffles, &conflicts_);
     }
+    features_ = whole_groups(features_);
     seconds_.conflicts = since(t0);
     t0 = clock::now();
 
@@ -387,7 +388,7 @@ public:
     seconds_ = {};
     dim_ = X.rows();
     conflicts_ = {};
-    features_ = s.features;
+    features_ = whole_groups(s.features);
     c_ = s.c, gamma_ = s.gamma, cv_score_ = std::numeric_limits<double>::quiet_NaN();
     detail::SvmCrossValidation cv(X, y, features_, 0, config_);
     if (keep_sigmoid) fit_final(cv, X, y, rng, std::pair{s.platt_a, s.platt_b});
@@ -395,6 +396,24 @@ public:
     seconds_.final = std::chrono::duration<double>(clock::now() - t0).count();
   }
   const FitSeconds& fit_seconds() const { return seconds_; }
+
+  // Variables that belong together (the abstraction hands its factors; ClassifierTakesVariableGroups):
+  // the model then reads every variable of a group one of whose variables was selected. One variable
+  // can stand for its group in the selection's scores, but not in the kernel: two situations may lie
+  // close on it and far apart on the others (a key in place and a used key share an x, not a y).
+  // Disjoint groups of distinct variables; checked against the data's dimension at fit. Empty: none.
+  void set_variable_groups(std::vector<std::vector<int>> groups) {
+    std::vector<int> seen;
+    for (const auto& g : groups)
+      for (int v : g) {
+        if (v < 0) fail("PreconditionSvm::set_variable_groups: variable {} is negative", v);
+        if (std::find(seen.begin(), seen.end(), v) != seen.end())
+          fail("PreconditionSvm::set_variable_groups: variable {} is in two groups (or twice in one)", v);
+        seen.push_back(v);
+      }
+    groups_ = std::move(groups);
+  }
+  const std::vector<std::vector<int>>& variable_groups() const { return groups_; }
 
   // The selected state variables, ascending.
   const std::vector<int>& features() const { return features_; }
@@ -550,7 +569,22 @@ private:
     return {A, B};
   }
 
+  // `features` with every variable of each group it meets, ascending.
+  std::vector<int> whole_groups(std::vector<int> features) const {
+    for (const auto& g : groups_)
+      for (int v : g)
+        if (v >= dim_) fail("PreconditionSvm: variable group names variable {} of a {}-variable state", v, dim_);
+    const std::vector<int> chosen = features;
+    for (const auto& g : groups_)
+      if (std::any_of(g.begin(), g.end(), [&](int v) { return std::find(chosen.begin(), chosen.end(), v) != chosen.end(); }))
+        features.insert(features.end(), g.begin(), g.end());
+    std::sort(features.begin(), features.end());
+    features.erase(std::unique(features.begin(), features.end()), features.end());
+    return features;
+  }
+
   PreconditionSvmConfig config_;
+  std::vector<std::vector<int>> groups_;
   Index dim_ = 0;
   std::vector<int> features_;
   ConflictReport conflicts_;
