@@ -78,17 +78,13 @@ if(DPA_BUILD_TESTS)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_run_outputs.cmake)
   # The presets reproduce the committed grids' identities: the programs' defaults are the grid of
   # today's defaults, --reference-rules the reference pipeline's.
-  add_test(NAME "examples: treasure_game's default rules are the recommended presets of the committed grid"
+  add_test(NAME "examples: treasure_game's default rules and novelty babbling are those of the committed grid"
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game>
-                   -DGRID=${CMAKE_CURRENT_SOURCE_DIR}/results/keep-preconditions-domain4-AB/grid.txt
+                   -DGRID=${CMAKE_CURRENT_SOURCE_DIR}/results/whole-factors/domain1-DB-NB/grid.txt "-DARGS=--strategies;DB,NB"
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_settings.cmake)
   add_test(NAME "examples: treasure_game --reference-rules is the reference presets of the committed grid"
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game>
                    -DGRID=${CMAKE_CURRENT_SOURCE_DIR}/results/require-support-domains-1-2/grid.txt -DARGS=--reference-rules
-                   -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_settings.cmake)
-  add_test(NAME "examples: treasure_game's default novelty babbling is that of the committed NB grid"
-           COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game>
-                   -DGRID=${CMAKE_CURRENT_SOURCE_DIR}/results/novelty-pairs/domain1-NB/grid.txt "-DARGS=--strategies;NB"
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_settings.cmake)
   # experiment --maps: a user's map is a world of its own, and a changed map is another grid.
   add_test(NAME "examples: treasure_game experiment --maps runs a map file as its own world and refuses it once changed"
