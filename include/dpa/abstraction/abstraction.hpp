@@ -531,7 +531,7 @@ public:
       if (config_.progress) config_.progress("effect", report.seconds.effect);
     }
 
-    // 4. factors and symbols, in canonical order: start symbols, then (option, partition, outcome,
+    // 4. symbols (over the factors found above), in canonical order: start symbols, then (option, partition, outcome,
     // factor).
     {
       Stopwatch w;
