@@ -4,11 +4,13 @@
 // the line and the column, so that a model is never silently mis-read.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <memory_resource>
@@ -19,7 +21,7 @@
 #include <string_view>
 #include <system_error>
 #include <type_traits>
-#include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include <fmt/format.h>
@@ -27,6 +29,27 @@
 #include "dpa/core/error.hpp"
 #include "dpa/detail/regular_file.hpp"
 #include "dpa/ppddl/ast.hpp"
+
+namespace dpa::ppddl::detail {
+
+// Where a fault is, as a message names it: "action 'NAME'", "action 'NAME', :effect" or a section
+// ("':goal'"). Formatted only when a message is built, not once per action parsed.
+struct Context {
+  std::string_view action;  // the action's name; empty outside an action
+  std::string_view part;    // ":precondition", ":effect" or a section; empty for the whole action
+};
+
+}  // namespace dpa::ppddl::detail
+
+template <>
+struct fmt::formatter<dpa::ppddl::detail::Context> {
+  constexpr auto parse(format_parse_context& ctx) { return ctx.begin(); }
+  auto format(const dpa::ppddl::detail::Context& c, format_context& ctx) const {
+    if (c.action.empty()) return fmt::format_to(ctx.out(), "{}", c.part);
+    if (c.part.empty()) return fmt::format_to(ctx.out(), "action '{}'", dpa::excerpt(c.action));
+    return fmt::format_to(ctx.out(), "action '{}', {}", dpa::excerpt(c.action), c.part);
+  }
+};
 
 namespace dpa::ppddl {
 
@@ -47,12 +70,20 @@ struct Node {
 
 static_assert(std::is_trivially_destructible_v<Node>, "the arena never runs destructors");
 
-inline char lower(char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; }
+// ASCII lower case (one table lookup: names are hashed and compared by it byte by byte).
+inline char lower(char c) {
+  static constexpr auto table = [] {
+    std::array<char, 256> t{};
+    for (int i = 0; i < 256; ++i) t[i] = static_cast<char>(i >= 'A' && i <= 'Z' ? i - 'A' + 'a' : i);
+    return t;
+  }();
+  return table[static_cast<unsigned char>(c)];
+}
 
 inline bool iequals(std::string_view a, std::string_view b) {
   if (a.size() != b.size()) return false;
   for (std::size_t i = 0; i < a.size(); ++i)
-    if (lower(a[i]) != lower(b[i])) return false;
+    if (a[i] != b[i] && lower(a[i]) != lower(b[i])) return false;
   return true;
 }
 
@@ -61,6 +92,22 @@ inline std::string lowered(std::string_view s) {
   for (auto& c : out) c = lower(c);
   return out;
 }
+
+// Hashing and equality that ignore case, so that names are looked up as the text spells them.
+struct CaseInsensitiveHash {
+  std::size_t operator()(std::string_view s) const {
+    std::uint64_t h = 14695981039346656037u;  // FNV-1a over the lower-cased bytes
+    for (char c : s) h = (h ^ static_cast<unsigned char>(lower(c))) * 1099511628211u;
+    return static_cast<std::size_t>(h);
+  }
+};
+struct CaseInsensitiveEqual {
+  bool operator()(std::string_view a, std::string_view b) const { return iequals(a, b); }
+};
+
+// Names as first spelt (views into the text or the domain), found in any case: the predicates
+// declared, the actions defined.
+using NameSet = std::unordered_set<std::string_view, CaseInsensitiveHash, CaseInsensitiveEqual>;
 
 class Reader {
 public:
@@ -105,12 +152,11 @@ public:
         if (top) error(line, column, fmt::format("unexpected text after the end of the {}", expected));
         if (opened.size() >= static_cast<std::size_t>(max_nesting_depth))
           error(line, column, fmt::format("nesting deeper than {} levels", max_nesting_depth));
-        Node node;
+        opened.push_back(pending.size());
+        Node& node = pending.emplace_back();
         node.is_list = true;
         node.line = line;
         node.column = column;
-        opened.push_back(pending.size());
-        pending.push_back(node);
         ++pos_;
       } else if (c == ')') {
         if (opened.empty()) error(line, column, "unbalanced ')': no '(' is open here");
@@ -131,16 +177,16 @@ public:
         }
       } else {
         const std::size_t start = pos_;
-        while (pos_ < text_.size() && !is_delimiter(text_[pos_])) ++pos_;  // no line break inside an atom
-        Node node;
-        node.atom = text_.substr(start, pos_ - start);
+        pos_ = atom_end(pos_);  // no line break inside an atom
+        const std::string_view atom = text_.substr(start, pos_ - start);
+        if (opened.empty()) {
+          if (top) error(line, column, fmt::format("unexpected text '{}' after the end of the {}", excerpt(atom), expected));
+          error(line, column, fmt::format("expected '(' to open the {}, found '{}'", expected, excerpt(atom)));
+        }
+        Node& node = pending.emplace_back();
+        node.atom = atom;
         node.line = line;
         node.column = column;
-        if (opened.empty()) {
-          if (top) error(line, column, fmt::format("unexpected text '{}' after the end of the {}", excerpt(node.atom), expected));
-          error(line, column, fmt::format("expected '(' to open the {}, found '{}'", expected, excerpt(node.atom)));
-        }
-        pending.push_back(node);
       }
     }
     if (!opened.empty())
@@ -152,30 +198,43 @@ public:
   }
 
 private:
-  // A byte that ends an atom: a parenthesis, a comment or white space (one table lookup per byte).
-  static bool is_delimiter(char c) {
+  // What a byte is to the reader (one table lookup per byte). All but `atom` end an atom.
+  enum class Byte : std::uint8_t { atom, space, newline, comment, paren };
+  static Byte byte_kind(char c) {
     static constexpr auto table = [] {
-      std::array<bool, 256> t{};
-      for (unsigned char d : {'(', ')', ';', ' ', '\t', '\n', '\r', '\f', '\v'}) t[d] = true;
+      std::array<Byte, 256> t{};
+      for (unsigned char d : {' ', '\t', '\r', '\f', '\v'}) t[d] = Byte::space;
+      t['\n'] = Byte::newline;
+      t[';'] = Byte::comment;
+      t['('] = t[')'] = Byte::paren;
       return t;
     }();
     return table[static_cast<unsigned char>(c)];
   }
+  // Where the atom starting at `from` ends. The scans keep their position in locals: a byte read
+  // through a char may alias the members, so a loop over pos_ would store it at every byte.
+  std::size_t atom_end(std::size_t from) const {
+    std::size_t pos = from;
+    while (pos < text_.size() && byte_kind(text_[pos]) == Byte::atom) ++pos;
+    return pos;
+  }
   void skip_space_and_comments() {
-    while (pos_ < text_.size()) {
-      const char c = text_[pos_];
-      if (c == ';') {
-        while (pos_ < text_.size() && text_[pos_] != '\n') ++pos_;
-      } else if (c == '\n') {
-        ++pos_;
+    std::size_t pos = pos_;
+    while (pos < text_.size()) {
+      const Byte b = byte_kind(text_[pos]);
+      if (b == Byte::space) {
+        ++pos;
+      } else if (b == Byte::newline) {
+        ++pos;
         ++line_;
-        line_start_ = pos_;
-      } else if (c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v') {
-        ++pos_;
+        line_start_ = pos;
+      } else if (b == Byte::comment) {
+        while (pos < text_.size() && text_[pos] != '\n') ++pos;
       } else {
-        return;
+        break;
       }
     }
+    pos_ = pos;
   }
 
   std::string_view text_;
@@ -238,42 +297,43 @@ public:
   }
 
   // A 0-ary atom "(p)", resolved against the declared predicates when there are any.
-  std::string atom(const Node& node, std::string_view context) const {
+  std::string_view atom(const Node& node, Context context) const {
     if (!node.is_list) error(node, fmt::format("{}: expected '(predicate)', found '{}'", context, excerpt(node.atom)));
     if (node.items.empty()) error(node, fmt::format("{}: empty '()' where a '(predicate)' belongs", context));
     if (node.items.front().is_list) error(node, fmt::format("{}: expected a predicate name after '('", context));
     if (predicates_ && node.items.size() == 1) {  // the common case, without building messages
-      auto it = predicates_->find(lowered(node.items.front().atom));
-      if (it != predicates_->end()) return it->second;
+      auto it = predicates_->find(node.items.front().atom);
+      if (it != predicates_->end()) return *it;
     }
     if (auto what = unsupported_construct(head(node)))
       error(node, fmt::format("{}: {} are not supported", context, *what));
     if (node.items.size() > 1)
       error(node.items[1], fmt::format("{}: predicate '{}' has arguments; only 0-ary predicates are supported", context,
                                        excerpt(node.items.front().atom)));
-    std::string p = name(node.items.front(), "predicate name");
-    return resolve(p, node.items.front(), context);
+    name(node.items.front(), "predicate name");  // refuses what is not a name
+    return resolve(node.items.front().atom, node.items.front(), context);
   }
 
-  std::string resolve(const std::string& p, const Node& at, std::string_view context) const {
+  std::string_view resolve(std::string_view p, const Node& at, Context context) const {
     if (!predicates_) return p;
-    auto it = predicates_->find(lowered(p));
+    auto it = predicates_->find(p);
     if (it == predicates_->end()) error(at, fmt::format("{}: unknown predicate '{}' (not declared in :predicates)", context, excerpt(p)));
-    return it->second;  // the declared spelling, so that case differences never make two facts
+    return *it;  // the declared spelling, so that case differences never make two facts
   }
 
-  Literal literal(const Node& node, std::string_view context) const {
+  Literal literal(const Node& node, Context context) const {
     if (node.is_list && iequals(head(node), "not")) {
       if (node.items.size() != 2) error(node, fmt::format("{}: 'not' takes exactly one atom", context));
-      return {atom(node.items[1], context), false};
+      return {std::string(atom(node.items[1], context)), false};
     }
-    return {atom(node, context), true};
+    return {std::string(atom(node, context)), true};
   }
 
   // A conjunction of literals: (and l ...), a single literal, or () / (and) for "true".
-  void conjunction(const Node& node, std::string_view context, std::vector<Literal>& out) const {
+  void conjunction(const Node& node, Context context, std::vector<Literal>& out) const {
     if (node.is_list && node.items.empty()) return;
     if (node.is_list && iequals(head(node), "and")) {
+      if (out.empty()) out.reserve(node.items.size() - 1);  // the outermost 'and': one literal per item, usually
       for (std::size_t i = 1; i < node.items.size(); ++i) conjunction(node.items[i], context, out);
       return;
     }
@@ -332,54 +392,85 @@ public:
   // "nothing happens" parts), so that 'and' can combine independent choices by their product.
   using Distribution = std::vector<Outcome>;
 
-  Distribution effect(const Node& node, std::string_view context) const {
-    if (!node.is_list) error(node, fmt::format("{}: expected an effect, found '{}'", context, excerpt(node.atom)));
-    if (node.items.empty()) return {Outcome{}};
-    auto h = head(node);
-    if (iequals(h, "and")) {
-      Distribution result{Outcome{}};
-      for (std::size_t i = 1; i < node.items.size(); ++i) {
-        if (plain_literal(node.items[i])) {  // (p) or (not (p)): added to every outcome, no distribution built
-          Literal l = literal(node.items[i], context);
-          for (auto& o : result) (l.positive ? o.add : o.del).push_back(l.predicate);
-          continue;
-        }
-        Distribution part = effect(node.items[i], context);
-        if (part.size() == 1 && part.front().probability == 1)
-          merge_into(result, part.front());  // a plain literal or reward: no product needed
-        else
-          result = product(result, part, node.items[i]);
-      }
-      return result;
-    }
-    if (iequals(h, "probabilistic")) {
-      Distribution result;
-      double total = branches(node, context, result);
-      if (total < 1) result.push_back(Outcome{1 - total, {}, {}, std::nullopt});
-      return result;
-    }
-    if (iequals(h, "increase") || iequals(h, "decrease")) {
-      Outcome o;
-      o.reward = reward(node, iequals(h, "increase"));
-      return {o};
-    }
-    Literal l = literal(node, context);
-    Outcome o;
-    (l.positive ? o.add : o.del).push_back(l.predicate);
-    return {o};
-  }
+  // What an effect is, as effect() tells it by the head word.
+  enum class Effect { not_a_list, nothing, conjunction, choice, reward, literal };
 
-  // A literal effect: what effect() would turn into a single certain outcome of one add or delete.
-  bool plain_literal(const Node& node) const {
-    if (!node.is_list || node.items.empty() || node.items.front().is_list) return false;
+  Effect kind(const Node& node) const {
+    if (!node.is_list) return Effect::not_a_list;
+    if (node.items.empty()) return Effect::nothing;
     const auto h = head(node);
-    return !iequals(h, "and") && !iequals(h, "probabilistic") && !iequals(h, "increase") && !iequals(h, "decrease");
+    if (iequals(h, "and")) return Effect::conjunction;
+    if (iequals(h, "probabilistic")) return Effect::choice;
+    if (iequals(h, "increase") || iequals(h, "decrease")) return Effect::reward;
+    return Effect::literal;  // (p), (not (p)), or a construct that literal() names and refuses
   }
 
-  // The branches of (probabilistic p1 e1 p2 e2 ...), each expanded and scaled; returns sum of p_i.
-  double branches(const Node& node, std::string_view context, Distribution& out) const {
+  // Appends the distribution of an effect to `out`, leaving the outcomes before it alone (so that no
+  // vector is built per part of an effect).
+  void effect(const Node& node, Context context, Distribution& out) const {
+    switch (kind(node)) {
+      case Effect::not_a_list:
+        error(node, fmt::format("{}: expected an effect, found '{}'", context, excerpt(node.atom)));
+      case Effect::nothing:
+        out.emplace_back();
+        return;
+      case Effect::conjunction:
+        conjunction_effect(node, context, out);
+        return;
+      case Effect::choice: {
+        double total = branches(node, context, out);
+        if (total < 1) out.push_back(Outcome{1 - total, {}, {}, std::nullopt});
+        return;
+      }
+      case Effect::reward: {
+        const double amount = reward(node, iequals(head(node), "increase"));
+        out.emplace_back().reward = amount;
+        return;
+      }
+      case Effect::literal: {
+        Literal l = literal(node, context);
+        Outcome& o = out.emplace_back();
+        (l.positive ? o.add : o.del).push_back(std::move(l.predicate));
+        return;
+      }
+    }
+  }
+
+  // (and e1 e2 ...), appended to `out`: the product of the parts. A literal or a reward change is added
+  // to every outcome so far (a product with one certain outcome) without a distribution of its own.
+  void conjunction_effect(const Node& node, Context context, Distribution& out) const {
+    const std::size_t first = out.size();  // this effect's outcomes are out[first, end)
+    out.emplace_back();
+    for (std::size_t i = 1; i < node.items.size(); ++i) {
+      const Node& item = node.items[i];
+      const auto outcomes = std::span<Outcome>(out).subspan(first);
+      const Effect k = kind(item);
+      if (k == Effect::literal) {
+        const Literal l = literal(item, context);
+        for (auto& o : outcomes) (l.positive ? o.add : o.del).push_back(l.predicate);
+      } else if (k == Effect::reward) {
+        const double amount = reward(item, iequals(head(item), "increase"));
+        for (auto& o : outcomes) o.reward = o.reward.value_or(0) + amount;
+      } else {
+        Distribution part;
+        effect(item, context, part);
+        if (part.size() == 1 && part.front().probability == 1) {
+          merge_into(outcomes, part.front());
+        } else {
+          Distribution mixed = product(outcomes, part, item);
+          out.erase(out.begin() + static_cast<std::ptrdiff_t>(first), out.end());
+          out.insert(out.end(), std::make_move_iterator(mixed.begin()), std::make_move_iterator(mixed.end()));
+        }
+      }
+    }
+  }
+
+  // The branches of (probabilistic p1 e1 p2 e2 ...), each expanded, scaled and appended to `out`;
+  // returns sum of p_i.
+  double branches(const Node& node, Context context, Distribution& out) const {
     if (node.items.size() < 3 || node.items.size() % 2 == 0)
       error(node, fmt::format("{}: 'probabilistic' needs pairs of a probability and an effect", context));
+    const std::size_t first = out.size();  // this choice's outcomes are out[first, end)
     double total = 0;
     for (std::size_t i = 1; i + 1 < node.items.size(); i += 2) {
       double p = probability(node.items[i]);
@@ -387,11 +478,10 @@ public:
       // 1e-9 absorbs the binary rounding of decimals such as 0.1 + 0.2 + 0.7; real excess is refused.
       if (total > 1 + 1e-9)
         error(node.items[i], fmt::format("{}: the probabilities of 'probabilistic' sum to {} > 1", context, total));
-      for (auto& o : effect(node.items[i + 1], context)) {
-        o.probability *= p;
-        out.push_back(std::move(o));
-        check_size(out.size(), node);
-      }
+      const std::size_t branch = out.size();
+      effect(node.items[i + 1], context, out);
+      for (std::size_t k = branch; k < out.size(); ++k) out[k].probability *= p;
+      check_size(out.size() - first, node);
     }
     return total;
   }
@@ -416,7 +506,7 @@ public:
       error(at, fmt::format("the effect expands to more than {} outcomes", max_outcomes_per_action));
   }
 
-  static void merge_into(Distribution& into, const Outcome& y) {
+  static void merge_into(std::span<Outcome> into, const Outcome& y) {
     for (auto& o : into) {
       o.add.insert(o.add.end(), y.add.begin(), y.add.end());
       o.del.insert(o.del.end(), y.del.begin(), y.del.end());
@@ -424,7 +514,7 @@ public:
     }
   }
 
-  Distribution product(const Distribution& a, const Distribution& b, const Node& at) const {
+  Distribution product(std::span<const Outcome> a, const Distribution& b, const Node& at) const {
     check_size(a.size() * b.size(), at);
     Distribution out;
     out.reserve(a.size() * b.size());
@@ -443,20 +533,22 @@ public:
 
   // The outcomes of an action's :effect. A top-level 'probabilistic' keeps its branches as written and
   // leaves its remainder implicit (PPDDL's "nothing happens"); any other effect is its distribution.
-  std::vector<Outcome> action_effect(const Node& node, std::string_view context) const {
-    if (node.is_list && iequals(head(node), "probabilistic")) {
-      Distribution out;
+  std::vector<Outcome> action_effect(const Node& node, Context context) const {
+    Distribution out;
+    if (kind(node) == Effect::choice) {
+      out.reserve(std::min((node.items.size() - 1) / 2, max_outcomes_per_action));  // usually one per branch
       branches(node, context, out);
-      return out;
+    } else {
+      effect(node, context, out);
     }
-    return effect(node, context);
+    return out;
   }
 
-  void set_predicates(const std::unordered_map<std::string, std::string>* predicates) { predicates_ = predicates; }
+  void set_predicates(const NameSet* predicates) { predicates_ = predicates; }
 
 private:
   const Reader& reader_;
-  const std::unordered_map<std::string, std::string>* predicates_ = nullptr;
+  const NameSet* predicates_ = nullptr;  // the declared spellings
 };
 
 inline bool is_keyword(const Node& node, std::string_view keyword) { return !node.is_list && iequals(node.atom, keyword); }
@@ -483,8 +575,7 @@ inline Domain parse_domain(std::string_view text, const std::string& source) {
   domain.name = in.define_header(top, "domain");
   domain.requirements.clear();
 
-  std::unordered_map<std::string, std::string> declared;  // lower-case name -> declared spelling
-  std::set<std::string> action_names;
+  detail::NameSet declared, action_names;  // the spellings in the text (which outlives the parse)
   bool seen_predicates = false, seen_requirements = false;
   for (std::size_t i = 2; i < top.items.size(); ++i) {
     const detail::Node& section = top.items[i];
@@ -515,7 +606,7 @@ inline Domain parse_domain(std::string_view text, const std::string& source) {
           in.error(p.items[1], fmt::format("predicate '{}' has parameters; only 0-ary predicates are supported",
                                            excerpt(p.items.front().atom)));
         std::string name = in.name(p.items.front(), "predicate name");
-        if (!declared.emplace(detail::lowered(name), name).second)
+        if (!declared.insert(p.items.front().atom).second)
           in.error(p, fmt::format("predicate '{}' is declared twice", excerpt(name)));
         domain.predicates.push_back(std::move(name));
       }
@@ -525,9 +616,9 @@ inline Domain parse_domain(std::string_view text, const std::string& source) {
       if (section.items.size() < 2) in.error(section, "':action' needs a name");
       Action action;
       action.name = in.name(section.items[1], "action name");
-      if (!action_names.insert(detail::lowered(action.name)).second)
+      if (!action_names.insert(section.items[1].atom).second)
         in.error(section.items[1], fmt::format("action '{}' is defined twice", excerpt(action.name)));
-      const std::string context = fmt::format("action '{}'", excerpt(action.name));
+      const detail::Context context{action.name, {}};
       bool have_parameters = false, have_precondition = false, have_effect = false;
       for (std::size_t k = 2; k < section.items.size(); k += 2) {
         const auto& key = section.items[k];
@@ -549,10 +640,10 @@ inline Domain parse_domain(std::string_view text, const std::string& source) {
                                         context));
         } else if (field == ":precondition") {
           once(have_precondition);
-          in.conjunction(value, context + ", :precondition", action.precondition);
+          in.conjunction(value, {action.name, ":precondition"}, action.precondition);
         } else if (field == ":effect") {
           once(have_effect);
-          action.outcomes = in.action_effect(value, context + ", :effect");
+          action.outcomes = in.action_effect(value, {action.name, ":effect"});
         } else {
           in.error(key, fmt::format("{}: '{}' is not supported (only :parameters, :precondition, :effect)", context, excerpt(key.atom)));
         }
@@ -576,9 +667,9 @@ inline Problem parse_problem(std::string_view text, const std::string& source, c
   detail::Reader reader(text, source);
   detail::Node top = reader.read_top("problem");
   detail::Interpreter in(reader);
-  std::unordered_map<std::string, std::string> declared;
+  detail::NameSet declared;
   if (domain) {
-    for (const auto& p : domain->predicates) declared.emplace(detail::lowered(p), p);
+    for (const auto& p : domain->predicates) declared.insert(p);
     in.set_predicates(&declared);
   }
   Problem problem;
@@ -609,14 +700,14 @@ inline Problem parse_problem(std::string_view text, const std::string& source, c
           in.error(fact, "':init': negative facts are not needed (every fact not listed is false)");
         if (fact.is_list && !fact.items.empty() && detail::iequals(in.head(fact), "="))
           in.error(fact, "':init': numeric fluents ('=') are not supported");
-        std::string p = in.atom(fact, "':init'");
+        std::string p(in.atom(fact, {{}, "':init'"}));
         if (!init.insert(detail::lowered(p)).second) in.error(fact, fmt::format("':init': fact '{}' is listed twice", excerpt(p)));
         problem.init.push_back(std::move(p));
       }
     } else if (keyword == ":goal") {
       once(seen_goal);
       if (section.items.size() != 2) in.error(section, "'(:goal ...)' takes exactly one condition");
-      in.conjunction(section.items[1], "':goal'", problem.goal);
+      in.conjunction(section.items[1], {{}, "':goal'"}, problem.goal);
     } else if (keyword == ":metric") {
       // The reference's problems carry none; mdpsim-style ones say "maximize (reward)", which is what
       // the rewards already mean. Anything else would change the task and is refused.
