@@ -8,7 +8,9 @@
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
+#include <exception>
 #include <filesystem>
 #include <iterator>
 #include <map>
@@ -137,12 +139,42 @@ public:
   }
   [[noreturn]] void error(const Node& at, const std::string& what) const { error(at.line, at.column, what); }
 
-  // The whole text as one top-level list; refuses unbalanced parentheses, stray text around it and
-  // nesting beyond max_nesting_depth. Iterative, so the depth limit is the only stack bound needed.
-  Node read_top(std::string_view expected) {
+  // Reads the whole text as one top-level list; refuses unbalanced parentheses, stray text around it
+  // and nesting beyond max_nesting_depth (iterative, so the depth limit is the only stack bound).
+  // Each item goes out as it closes, the first `header_items` together to on_header (as the top
+  // list's items, fewer if the list has fewer), each later one to on_item, and is dropped after:
+  // memory holds one item, not the file. A dpa::Error from them waits until the whole text has read
+  // well, so that a syntax fault comes first, as before. Returns the top list without its items.
+  template <typename OnHeader, typename OnItem>
+  Node read_top(std::string_view expected, std::size_t header_items, OnHeader on_header, OnItem on_item) {
     std::vector<Node> pending;        // the items of the open lists, innermost last
     std::vector<std::size_t> opened;  // per open list: its node's position in `pending`
     std::optional<Node> top;
+    std::size_t top_items = 0;       // the top list's items read so far
+    std::exception_ptr first_fault;  // the first fault on_header or on_item found
+    auto interpret = [&](auto&& call) {
+      if (first_fault) return;  // interpreting stops at the first fault; reading goes on
+      try {
+        call();
+      } catch (const Error&) {
+        first_fault = std::current_exception();
+      }
+    };
+    auto header = [&] {  // the top list holding the items kept after it in `pending`
+      Node list = pending.front();
+      list.items = std::span<const Node>(pending).subspan(1);
+      return list;
+    };
+    // An item of the top list is complete, last in `pending` (after the top list and the header so far).
+    auto item_read = [&] {
+      if (++top_items < header_items) return;
+      if (top_items == header_items)
+        interpret([&] { on_header(header()); });
+      else
+        interpret([&] { on_item(pending.back()); });
+      pending.resize(1);
+      arena_.release();
+    };
     while (true) {
       skip_space_and_comments();
       if (pos_ >= text_.size()) break;
@@ -163,6 +195,13 @@ public:
         ++pos_;
         const std::size_t at = opened.back();
         opened.pop_back();
+        if (opened.empty()) {  // the top list: its items are out already, bar a short header
+          if (top_items < header_items) interpret([&] { on_header(header()); });
+          top = pending.front();
+          pending.clear();
+          arena_.release();
+          continue;
+        }
         Node& list = pending[at];
         const std::size_t n = pending.size() - at - 1;
         if (n > 0) {
@@ -171,10 +210,7 @@ public:
           list.items = std::span<const Node>(block, n);
         }
         pending.resize(at + 1);
-        if (opened.empty()) {
-          top = pending.back();
-          pending.clear();
-        }
+        if (opened.size() == 1) item_read();
       } else {
         const std::size_t start = pos_;
         pos_ = atom_end(pos_);  // no line break inside an atom
@@ -187,6 +223,7 @@ public:
         node.atom = atom;
         node.line = line;
         node.column = column;
+        if (opened.size() == 1) item_read();
       }
     }
     if (!opened.empty())
@@ -194,6 +231,7 @@ public:
             fmt::format("unexpected end of input (truncated file?): the '(' opened at line {}, column {} is not closed",
                         pending[opened.back()].line, pending[opened.back()].column));
     if (!top) error(line_, pos_ - line_start_ + 1, fmt::format("the input is empty; expected a {}", expected));
+    if (first_fault) std::rethrow_exception(first_fault);
     return *top;
   }
 
@@ -240,7 +278,11 @@ private:
   std::string_view text_;
   std::string source_;
   std::size_t pos_ = 0, line_ = 1, line_start_ = 0;  // a column is pos_ - line_start_ + 1
-  std::pmr::monotonic_buffer_resource arena_{64 * 1024};  // the lists' items (Node is trivially destructible)
+  // The nodes of the item being read, each list's items one block (Node is trivially destructible).
+  // Released after each item, so a first block of its own serves a usual item without the heap.
+  static constexpr std::size_t first_block_size = 16 * 1024;
+  std::unique_ptr<std::byte[]> first_block_ = std::make_unique_for_overwrite<std::byte[]>(first_block_size);
+  std::pmr::monotonic_buffer_resource arena_{first_block_.get(), first_block_size};
 };
 
 // What a head word means, for messages that name a construct outside the subset.
@@ -569,16 +611,16 @@ inline std::string read_file(const std::filesystem::path& path) { return dpa::de
 // action names unique, outcome probabilities in [0, 1] summing to at most 1.
 inline Domain parse_domain(std::string_view text, const std::string& source) {
   detail::Reader reader(text, source);
-  detail::Node top = reader.read_top("domain");
   detail::Interpreter in(reader);
   Domain domain;
-  domain.name = in.define_header(top, "domain");
-  domain.requirements.clear();
+  auto read_header = [&](const detail::Node& top) {
+    domain.name = in.define_header(top, "domain");
+    domain.requirements.clear();
+  };
 
   detail::NameSet declared, action_names;  // the spellings in the text (which outlives the parse)
   bool seen_predicates = false, seen_requirements = false;
-  for (std::size_t i = 2; i < top.items.size(); ++i) {
-    const detail::Node& section = top.items[i];
+  auto read_section = [&](const detail::Node& section) {
     if (!section.is_list) in.error(section, fmt::format("expected a '(:section ...)' in the domain, found '{}'", excerpt(section.atom)));
     std::string keyword = detail::lowered(in.head(section));
     if (keyword == ":requirements") {
@@ -657,7 +699,8 @@ inline Domain parse_domain(std::string_view text, const std::string& source) {
                                     ":predicates and :action only)",
                                     excerpt(in.head(section))));
     }
-  }
+  };
+  reader.read_top("domain", 2, read_header, read_section);
   return domain;
 }
 
@@ -665,7 +708,6 @@ inline Domain parse_domain(std::string_view text, const std::string& source) {
 // declared there (and is spelt as declared) and the problem must name that domain.
 inline Problem parse_problem(std::string_view text, const std::string& source, const Domain* domain = nullptr) {
   detail::Reader reader(text, source);
-  detail::Node top = reader.read_top("problem");
   detail::Interpreter in(reader);
   detail::NameSet declared;
   if (domain) {
@@ -673,11 +715,10 @@ inline Problem parse_problem(std::string_view text, const std::string& source, c
     in.set_predicates(&declared);
   }
   Problem problem;
-  problem.name = in.define_header(top, "problem");
+  auto read_header = [&](const detail::Node& top) { problem.name = in.define_header(top, "problem"); };
   bool seen_domain = false, seen_init = false, seen_goal = false;
   std::set<std::string> init;
-  for (std::size_t i = 2; i < top.items.size(); ++i) {
-    const detail::Node& section = top.items[i];
+  auto read_section = [&](const detail::Node& section) {
     if (!section.is_list) in.error(section, fmt::format("expected a '(:section ...)' in the problem, found '{}'", excerpt(section.atom)));
     std::string keyword = detail::lowered(in.head(section));
     auto once = [&](bool& seen) {
@@ -720,7 +761,8 @@ inline Problem parse_problem(std::string_view text, const std::string& source, c
     } else {
       in.error(section, fmt::format("'{}' is not supported (dpa reads :domain, :init, :goal)", excerpt(in.head(section))));
     }
-  }
+  };
+  const detail::Node top = reader.read_top("problem", 2, read_header, read_section);
   if (!seen_domain) in.error(top, "the problem has no '(:domain NAME)'");
   if (!seen_goal) in.error(top, "the problem has no '(:goal ...)'");
   return problem;
