@@ -1,18 +1,19 @@
 // Reading and writing the dataset interchange format (the published Treasure Game dataset's; columns in the README):
 // a transitions table and an initiation table, comma-separated, one header line.
-// Reading is one pass over the file held in memory, std::from_chars per field and no per-row
-// allocation; every fault is a dpa::Error naming the file, the line and the column.
+// Reading is one pass, over text in memory or over a file read a chunk at a time, std::from_chars per
+// field and no per-row allocation; every fault is a dpa::Error naming the file, the line and the column.
 #pragma once
 
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <optional>
 #include <set>
+#include <span>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -22,12 +23,7 @@
 #include "dpa/core/error.hpp"
 #include "dpa/core/types.hpp"
 #include "dpa/detail/atomic_file.hpp"
-#include "dpa/detail/platform.hpp"
 #include "dpa/detail/regular_file.hpp"
-
-#if DPA_MMAP_FILES
-#include <sys/mman.h>
-#endif
 
 namespace dpa::csv {
 
@@ -45,20 +41,34 @@ struct Column {
   std::string name;
 };
 
-// Splits the text into lines on the fly and fields within a line, keeping line numbers for messages.
+// How much of a file the reader holds at a time: large enough that reads are few, small enough to
+// stay in cache and to reuse the same pages (a whole table in memory would fault in every page).
+inline constexpr std::size_t read_chunk_bytes = std::size_t{1} << 18;
+
+// Splits the text into lines on the fly, keeping line numbers for messages. The text is either all in
+// memory or read from a file a chunk at a time into one buffer, which grows only for a longer line.
 class Cursor {
 public:
-  Cursor(std::string_view text, std::string source) : text_(text), source_(std::move(source)) {
-    if (text_.starts_with(utf8_bom)) pos_ = utf8_bom.size();
+  Cursor(std::string_view text, std::string source) : text_(text), source_(std::move(source)) { skip_bom(); }
+  Cursor(dpa::detail::RegularFile& file, std::string source, std::size_t chunk_bytes = read_chunk_bytes)
+      : file_(&file), buffer_(std::max(chunk_bytes, utf8_bom.size())), source_(std::move(source)) {
+    refill();
+    skip_bom();
   }
 
   const std::string& source() const { return source_; }
   std::size_t line_number() const { return line_; }
 
-  // The next line without its terminator; nullopt at the end. A last empty line is the end.
+  // The next line without its terminator, valid until the next call; nullopt at the end. A last
+  // empty line is the end.
   std::optional<std::string_view> next_line() {
-    if (pos_ >= text_.size()) return std::nullopt;
     std::size_t end = text_.find('\n', pos_);
+    while (end == std::string_view::npos) {
+      const std::size_t scanned = text_.size() - std::min(pos_, text_.size());
+      if (!refill()) break;
+      end = text_.find('\n', scanned);
+    }
+    if (pos_ >= text_.size()) return std::nullopt;
     if (end == std::string_view::npos) end = text_.size();
     std::string_view line = text_.substr(pos_, end - pos_);
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
@@ -67,13 +77,46 @@ public:
     return line;
   }
 
+  // An estimate of the row count from the text's whole size and the next line's length, to reserve
+  // storage without a pass over the text (too many rows reserved cost no page faults, only addresses).
+  Index estimated_rows(std::size_t text_bytes) const {
+    const auto end = text_.find('\n', pos_);
+    if (end == std::string_view::npos) return 1;
+    const auto row_bytes = std::max<std::size_t>(end + 1 - pos_, 8);
+    return static_cast<Index>(text_bytes / row_bytes * 5 / 4 + 16);
+  }
+
   [[noreturn]] void error(std::size_t column, std::string_view column_name, const std::string& what) const {
     if (column_name.empty()) fail("{}:{}: {}", source_, line_, what);
     fail("{}:{}:{} (column '{}'): {}", source_, line_, column, excerpt(column_name), what);
   }
 
 private:
+  void skip_bom() {
+    if (text_.starts_with(utf8_bom)) pos_ = utf8_bom.size();
+  }
+
+  // Moves the unread rest of the buffer to its front and fills the buffer after it from the file;
+  // false when nothing more was read.
+  bool refill() {
+    if (!file_) return false;
+    const std::size_t rest = text_.size() - std::min(pos_, text_.size());
+    std::memmove(buffer_.data(), buffer_.data() + (text_.size() - rest), rest);
+    if (rest == buffer_.size()) buffer_.resize(2 * buffer_.size());  // a line longer than the buffer
+    std::size_t used = rest;
+    while (used < buffer_.size()) {
+      const std::size_t n = file_->read_some(buffer_.data() + used, buffer_.size() - used);
+      if (n == 0) break;
+      used += n;
+    }
+    text_ = std::string_view(buffer_.data(), used);
+    pos_ = 0;
+    return used > rest;
+  }
+
   std::string_view text_;
+  dpa::detail::RegularFile* file_ = nullptr;  // none: text_ is the whole text
+  std::vector<char> buffer_;
   std::string source_;
   std::size_t pos_ = 0;
   std::size_t line_ = 0;
@@ -104,19 +147,12 @@ inline std::optional<int> suffix_index(std::string_view name, std::string_view p
   return value;
 }
 
-// A row-count estimate from the length of the first two lines, to reserve storage without a pass.
-inline Index estimated_rows(std::string_view text) {
-  auto first = text.find('\n');
-  if (first == std::string_view::npos) return 1;
-  auto second = text.find('\n', first + 1);
-  if (second == std::string_view::npos) return 1;
-  auto row_bytes = std::max<std::size_t>(second - first, 8);
-  return static_cast<Index>(text.size() / row_bytes * 5 / 4 + 16);
-}
-
 struct Header {
   std::vector<Column> columns;
   int state_dim = 0;
+  // The column of s_0 when s_0 ... s_{n-1} stand side by side in that order (then a row's state can
+  // be compared as one run of text), else none.
+  std::size_t state_run = std::string_view::npos;
 };
 
 // Parses and validates the header line against the columns a table allows and requires.
@@ -175,6 +211,14 @@ inline Header parse_header(Cursor& cursor, bool transitions) {
   }
   if (transitions && next_states.size() != states.size())
     cursor.error(0, "", fmt::format("{} next_s_ columns but {} s_ columns", next_states.size(), states.size()));
+  auto is_state = [&](std::size_t c, int k) {
+    return c < header.columns.size() && header.columns[c].field == Field::state && header.columns[c].index == k;
+  };
+  std::size_t first = 0;
+  while (!is_state(first, 0)) ++first;  // s_0 is there (checked above)
+  int k = 1;
+  while (k < header.state_dim && is_state(first + static_cast<std::size_t>(k), k)) ++k;
+  if (k == header.state_dim) header.state_run = first;
   return header;
 }
 
@@ -232,72 +276,73 @@ inline OptionId parse_option(const Cursor& cursor, std::size_t column, std::stri
 }
 
 inline bool parse_flag(const Cursor& cursor, std::size_t column, std::string_view name, std::string_view text) {
-  if (text == "0") return false;
-  if (text == "1") return true;
+  if (text.size() == 1 && (text[0] == '0' || text[0] == '1')) return text[0] == '1';
   cursor.error(column, name, fmt::format("'{}' is not a flag; expected 0 or 1", excerpt(text)));
 }
 
-// Walks the fields of one data line, reporting ragged rows. The callback gets the rest of the line
-// from the field's first character and returns the field's length, so that a number is scanned once.
+// True if `rest` begins with the whole field or run of fields `text` (not empty): a comma or the end
+// of the line follows it.
+inline bool starts_with_fields(std::string_view rest, std::string_view text) {
+  return !text.empty() && rest.starts_with(text) && (rest.size() == text.size() || rest[text.size()] == ',');
+}
+
+// The fields of one state as a row spells them, s_0 ... s_{n-1} joined by commas, kept for the next
+// row: a field (or, with the state columns side by side, the whole run) spelt the same has the same value.
+class StateText {
+public:
+  explicit StateText(std::size_t dim) : fields_(dim) {}
+  StateText(const StateText&) = delete;  // the fields point into the text
+  StateText& operator=(const StateText&) = delete;
+
+  std::string_view run() const { return text_; }
+  std::string_view field(std::size_t k) const { return fields_[k]; }  // empty until a state has been read
+  const std::vector<std::string_view>& fields() const { return fields_; }
+
+  // Keeps a copy of these fields (the row's line does not outlive the next line read).
+  void assign(std::span<const std::string_view> fields) {
+    text_.clear();
+    for (std::size_t k = 0; k < fields.size(); ++k) {
+      if (k > 0) text_ += ',';
+      text_ += fields[k];
+    }
+    std::size_t start = 0;  // the views are taken once the text has stopped growing
+    for (std::size_t k = 0; k < fields.size(); ++k) {
+      fields_[k] = std::string_view(text_).substr(start, fields[k].size());
+      start += fields[k].size() + 1;
+    }
+  }
+
+private:
+  std::string text_;
+  std::vector<std::string_view> fields_;
+};
+
+// What a field callback consumed: characters up to a comma or the end of the line, and columns (a
+// repeated run of state columns is taken in one step).
+struct Taken {
+  std::size_t length;
+  std::size_t columns = 1;
+};
+
+// Walks the fields of one data line, reporting ragged rows. The callback gets the column and the rest
+// of the line from the field's first character and says what it took, so that a number is scanned once.
 template <typename OnField>
 void for_each_field(const Cursor& cursor, std::string_view line, std::size_t expected, OnField&& on_field) {
   std::size_t start = 0;
-  for (std::size_t c = 0; c < expected; ++c) {
-    const bool last = c + 1 == expected;
+  for (std::size_t c = 0; c < expected;) {
     if (start > line.size()) cursor.error(c + 1, "", fmt::format("ragged row: {} fields, the header has {}", c, expected));
-    std::size_t end = start + on_field(c, line.substr(start));
-    if (end < line.size() && line[end] != ',') end = start + field_length(line.substr(start));  // callback stopped early
-    if (last && end < line.size()) {
+    const Taken taken = on_field(c, line.substr(start));
+    c += taken.columns;  // the fields read so far
+    const std::size_t end = start + taken.length;
+    if (c == expected && end < line.size()) {
       std::size_t fields = expected + 1;
       for (std::size_t p = end + 1; p < line.size(); ++p) fields += line[p] == ',';
       cursor.error(expected, "", fmt::format("ragged row: {} fields, the header has {}", fields, expected));
     }
-    if (!last && end >= line.size())
-      cursor.error(c + 1, "", fmt::format("ragged row: {} fields, the header has {}", c + 1, expected));
+    if (c < expected && end >= line.size()) cursor.error(c, "", fmt::format("ragged row: {} fields, the header has {}", c, expected));
     start = end + 1;
   }
 }
-
-// A whole file's bytes, memory-mapped read-only where the system allows it: reading a large table
-// through a std::string costs a zero-fill and a copy that can cost more than parsing it.
-class FileText {
-public:
-  explicit FileText(const std::filesystem::path& path) {
-#if DPA_MMAP_FILES
-    const dpa::detail::RegularFile file(path);  // refuses a FIFO, device or folder without blocking
-    size_ = file.size();
-    if (size_ > 0) {
-#ifdef MAP_POPULATE
-      constexpr int flags = MAP_PRIVATE | MAP_POPULATE;  // Linux: read it in now, not page by page
-#else
-      constexpr int flags = MAP_PRIVATE;
-#endif
-      void* p = ::mmap(nullptr, size_, PROT_READ, flags, file.descriptor(), 0);
-      if (p == MAP_FAILED) fail("{}: cannot map the file into memory", path.string());
-      data_ = static_cast<const char*>(p);
-    }
-#else
-    text_ = dpa::detail::read_regular_file(path);
-    data_ = text_.data();
-    size_ = text_.size();
-#endif
-  }
-  FileText(const FileText&) = delete;
-  FileText& operator=(const FileText&) = delete;
-  ~FileText() {
-#if DPA_MMAP_FILES
-    if (data_) ::munmap(const_cast<char*>(data_), size_);
-#endif
-  }
-  std::string_view view() const { return {data_ ? data_ : "", size_}; }
-
-private:
-  const char* data_ = nullptr;
-  std::size_t size_ = 0;
-#if !DPA_MMAP_FILES
-  std::string text_;
-#endif
-};
 
 using dpa::detail::write_file_atomically;
 
@@ -315,22 +360,19 @@ void append_integer(std::string& out, Integer value) {
   out.append(buffer, ptr);
 }
 
-}  // namespace detail
-
-// Parses a transitions table held in memory; `source` names it in messages (usually the file path).
-inline TransitionData parse_transitions(std::string_view text, const std::string& source,
-                                        Scalar mask_tolerance = default_mask_tolerance) {
-  using detail::Field;
-  detail::Cursor cursor(text, source);
-  auto header = detail::parse_header(cursor, true);
+// Reads a transitions table from `cursor`; `text_bytes`, the whole text's size, sizes the storage.
+inline TransitionData read_transition_rows(Cursor& cursor, std::size_t text_bytes, Scalar mask_tolerance) {
+  auto header = parse_header(cursor, true);
   const auto n = static_cast<Index>(header.state_dim);
+  const auto dim = static_cast<std::size_t>(n);
   TransitionData data(n, mask_tolerance);
-  data.reserve(detail::estimated_rows(text));
+  data.reserve(cursor.estimated_rows(text_bytes));
   State s(n), s_next(n), s_next_before(n);
   std::vector<OptionId> next_options;
-  // A row's start state is mostly the row before's next state: a state field whose text equals that
-  // next state's field takes its value instead of being parsed again.
-  std::vector<std::string_view> next_text(static_cast<std::size_t>(n)), next_text_before(static_cast<std::size_t>(n));
+  // A row's start state is mostly the row before's next state, and most of its next state's fields
+  // are its own start state's: a field spelt as the one it would repeat takes that value unparsed.
+  StateText next_before(dim);
+  std::vector<std::string_view> state_text(dim), next_text(dim);
   while (auto line = cursor.next_line()) {
     if (line->empty()) {
       if (cursor.next_line()) cursor.error(0, "", "empty line inside the table");
@@ -341,35 +383,51 @@ inline TransitionData parse_transitions(std::string_view text, const std::string
     std::int64_t episode = 0;
     bool done = false, goal = false;
     next_options.clear();
-    detail::for_each_field(cursor, *line, header.columns.size(), [&](std::size_t c, std::string_view rest) -> std::size_t {
+    std::fill(state_text.begin(), state_text.end(), std::string_view{});  // none of this row's read yet
+    for_each_field(cursor, *line, header.columns.size(), [&](std::size_t c, std::string_view rest) -> Taken {
       const auto& column = header.columns[c];
+      const auto k = static_cast<std::size_t>(column.index);
+      if (c == header.state_run && starts_with_fields(rest, next_before.run())) {
+        s = s_next_before;
+        state_text = next_before.fields();
+        return {next_before.run().size(), dim};
+      }
       if (column.field == Field::state) {
-        const std::string_view before = next_text_before[static_cast<std::size_t>(column.index)];
-        if (!before.empty() && rest.starts_with(before) && (rest.size() == before.size() || rest[before.size()] == ',')) {
+        std::size_t length = 0;
+        if (starts_with_fields(rest, next_before.field(k))) {
           s(column.index) = s_next_before(column.index);
-          return before.size();
+          length = next_before.field(k).size();
+        } else {
+          length = parse_double_field(cursor, c + 1, column.name, rest, s(column.index));
         }
-        return detail::parse_double_field(cursor, c + 1, column.name, rest, s(column.index));
+        state_text[k] = rest.substr(0, length);
+        return {length};
       }
       if (column.field == Field::next_state) {
-        const std::size_t length = detail::parse_double_field(cursor, c + 1, column.name, rest, s_next(column.index));
-        next_text[static_cast<std::size_t>(column.index)] = rest.substr(0, length);
-        return length;
+        std::size_t length = 0;
+        if (starts_with_fields(rest, state_text[k])) {
+          s_next(column.index) = s(column.index);
+          length = state_text[k].size();
+        } else {
+          length = parse_double_field(cursor, c + 1, column.name, rest, s_next(column.index));
+        }
+        next_text[k] = rest.substr(0, length);
+        return {length};
       }
-      const auto length = detail::field_length(rest);
+      const auto length = field_length(rest);
       const auto value = rest.substr(0, length);
       switch (column.field) {
-        case Field::option: option = detail::parse_option(cursor, c + 1, column.name, value); break;
-        case Field::episode: episode = detail::parse_integer(cursor, c + 1, column.name, value); break;
-        case Field::reward: reward = detail::parse_double(cursor, c + 1, column.name, value); break;
-        case Field::done: done = detail::parse_flag(cursor, c + 1, column.name, value); break;
-        case Field::goal: goal = detail::parse_flag(cursor, c + 1, column.name, value); break;
+        case Field::option: option = parse_option(cursor, c + 1, column.name, value); break;
+        case Field::episode: episode = parse_integer(cursor, c + 1, column.name, value); break;
+        case Field::reward: reward = parse_double(cursor, c + 1, column.name, value); break;
+        case Field::done: done = parse_flag(cursor, c + 1, column.name, value); break;
+        case Field::goal: goal = parse_flag(cursor, c + 1, column.name, value); break;
         case Field::next_options: {
           std::size_t start = 0;
           while (start < value.size()) {
             std::size_t end = value.find(' ', start);
             if (end == std::string_view::npos) end = value.size();
-            if (end > start) next_options.push_back(detail::parse_option(cursor, c + 1, column.name, value.substr(start, end - start)));
+            if (end > start) next_options.push_back(parse_option(cursor, c + 1, column.name, value.substr(start, end - start)));
             start = end + 1;
           }
           break;
@@ -378,26 +436,27 @@ inline TransitionData parse_transitions(std::string_view text, const std::string
         case Field::state:
         case Field::next_state: break;  // not a transitions column / parsed above
       }
-      return length;
+      return {length};
     });
     data.append(option, s, s_next, reward, episode, done, goal, next_options);
-    std::swap(next_text, next_text_before);
+    next_before.assign(next_text);
     s_next_before = s_next;
   }
   return data;
 }
 
-inline InitiationData parse_initiation(std::string_view text, const std::string& source) {
-  using detail::Field;
-  detail::Cursor cursor(text, source);
-  auto header = detail::parse_header(cursor, false);
+// Reads an initiation table from `cursor`; `text_bytes`, the whole text's size, sizes the storage.
+inline InitiationData read_initiation_rows(Cursor& cursor, std::size_t text_bytes) {
+  auto header = parse_header(cursor, false);
   const auto n = static_cast<Index>(header.state_dim);
+  const auto dim = static_cast<std::size_t>(n);
   InitiationData data(n);
-  data.reserve(detail::estimated_rows(text));
+  data.reserve(cursor.estimated_rows(text_bytes));
   State s(n);
-  // Rows come in runs that ask about one state for every option: a state field whose text equals the
-  // same column's in the row before (as parsed without a fault) keeps that value instead of being parsed again.
-  std::vector<std::string_view> previous(header.columns.size());
+  // Rows come in runs that ask about one state for every option, and a new run's state differs from
+  // the last in a few fields: a field (or the whole run of them) spelt as the row before's keeps its value.
+  StateText before(dim);
+  std::vector<std::string_view> state_text(dim);
   while (auto line = cursor.next_line()) {
     if (line->empty()) {
       if (cursor.next_line()) cursor.error(0, "", "empty line inside the table");
@@ -405,38 +464,60 @@ inline InitiationData parse_initiation(std::string_view text, const std::string&
     }
     OptionId option = 0;
     bool feasible = false;
-    detail::for_each_field(cursor, *line, header.columns.size(), [&](std::size_t c, std::string_view rest) -> std::size_t {
+    bool state_read = false;  // some state field of this row was read, not taken as a whole run
+    for_each_field(cursor, *line, header.columns.size(), [&](std::size_t c, std::string_view rest) -> Taken {
       const auto& column = header.columns[c];
+      if (c == header.state_run && starts_with_fields(rest, before.run()))
+        return {before.run().size(), dim};  // s still holds the row before's state
       if (column.field == Field::state) {
-        const std::string_view before = previous[c];
-        if (!before.empty() && rest.starts_with(before) && (rest.size() == before.size() || rest[before.size()] == ','))
-          return before.size();  // s(column.index) still holds its value
-        const std::size_t length = detail::parse_double_field(cursor, c + 1, column.name, rest, s(column.index));
-        previous[c] = rest.substr(0, length);
-        return length;
+        const auto k = static_cast<std::size_t>(column.index);
+        std::size_t length = before.field(k).size();
+        if (!starts_with_fields(rest, before.field(k)))  // else s(k) still holds its value
+          length = parse_double_field(cursor, c + 1, column.name, rest, s(column.index));
+        state_text[k] = rest.substr(0, length);
+        state_read = true;
+        return {length};
       }
-      const auto length = detail::field_length(rest);
+      const auto length = field_length(rest);
       const auto value = rest.substr(0, length);
       switch (column.field) {
-        case Field::option: option = detail::parse_option(cursor, c + 1, column.name, value); break;
-        case Field::feasible: feasible = detail::parse_flag(cursor, c + 1, column.name, value); break;
+        case Field::option: option = parse_option(cursor, c + 1, column.name, value); break;
+        case Field::feasible: feasible = parse_flag(cursor, c + 1, column.name, value); break;
         default: break;  // the header admits no other column here
       }
-      return length;
+      return {length};
     });
+    if (state_read) before.assign(state_text);
     data.append(s, option, feasible);
   }
   return data;
 }
 
+}  // namespace detail
+
+// Parses a transitions table held in memory; `source` names it in messages (usually the file path).
+inline TransitionData parse_transitions(std::string_view text, const std::string& source,
+                                        Scalar mask_tolerance = default_mask_tolerance) {
+  detail::Cursor cursor(text, source);
+  return detail::read_transition_rows(cursor, text.size(), mask_tolerance);
+}
+
+inline InitiationData parse_initiation(std::string_view text, const std::string& source) {
+  detail::Cursor cursor(text, source);
+  return detail::read_initiation_rows(cursor, text.size());
+}
+
+// Reading a file goes through a buffer of a few hundred kilobytes, not a copy or mapping of the file.
 inline TransitionData read_transitions(const std::filesystem::path& path, Scalar mask_tolerance = default_mask_tolerance) {
-  detail::FileText text(path);
-  return parse_transitions(text.view(), path.string(), mask_tolerance);
+  dpa::detail::RegularFile file(path);  // refuses a FIFO, device or folder without blocking
+  detail::Cursor cursor(file, path.string());
+  return detail::read_transition_rows(cursor, file.size(), mask_tolerance);
 }
 
 inline InitiationData read_initiation(const std::filesystem::path& path) {
-  detail::FileText text(path);
-  return parse_initiation(text.view(), path.string());
+  dpa::detail::RegularFile file(path);
+  detail::Cursor cursor(file, path.string());
+  return detail::read_initiation_rows(cursor, file.size());
 }
 
 // Both tables of one dataset, read and checked against each other.

@@ -1,7 +1,6 @@
 // Which system interfaces the library's file input and output may use. With POSIX (Linux, macOS,
-// the BSDs) inputs are opened without blocking and checked with fstat, and large tables are
-// memory-mapped; elsewhere, or with DPA_NO_POSIX defined, the same functions use the standard
-// library alone.
+// the BSDs) inputs are opened without blocking and checked with fstat; elsewhere, or with
+// DPA_NO_POSIX defined, the same functions use the standard library alone.
 #pragma once
 
 #if !defined(DPA_NO_POSIX) && __has_include(<unistd.h>) && __has_include(<fcntl.h>) && __has_include(<sys/stat.h>)

@@ -77,14 +77,22 @@ public:
     std::size_t used = 0;
     while (true) {
       if (used == text.size()) text.resize(text.size() + 65536);
-      const ssize_t n = ::read(fd_, text.data() + used, text.size() - used);
-      if (n < 0 && errno == EINTR) continue;
-      if (n < 0) fail("{}: reading failed ({})", path_.string(), std::strerror(errno));
+      const std::size_t n = read_some(text.data() + used, text.size() - used);
       if (n == 0) break;
-      used += static_cast<std::size_t>(n);
+      used += n;
     }
     text.resize(used);
     return text;
+  }
+
+  // Reads up to `capacity` bytes from where the last read stopped into `out`; 0 at the end.
+  std::size_t read_some(char* out, std::size_t capacity) const {
+    while (true) {
+      const ssize_t n = ::read(fd_, out, capacity);
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0) fail("{}: reading failed ({})", path_.string(), std::strerror(errno));
+      return static_cast<std::size_t>(n);
+    }
   }
 
 private:
@@ -130,6 +138,11 @@ public:
     std::string text((std::istreambuf_iterator<char>(in_)), std::istreambuf_iterator<char>());
     if (in_.bad()) fail("{}: reading failed", path_.string());
     return text;
+  }
+  std::size_t read_some(char* out, std::size_t capacity) {
+    in_.read(out, static_cast<std::streamsize>(capacity));
+    if (in_.bad()) fail("{}: reading failed", path_.string());
+    return static_cast<std::size_t>(in_.gcount());
   }
 
 private:
