@@ -31,7 +31,7 @@ void expect_refusal(F&& f, const std::string& needle, const std::string& what) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  static_assert(!DPA_POSIX_FILES && !DPA_MMAP_FILES, "DPA_NO_POSIX must switch the POSIX paths off");
+  static_assert(!DPA_POSIX_FILES && !DPA_MEMORY_ADVICE, "DPA_NO_POSIX must switch the POSIX paths off");
   const fs::path dir = argc > 1 ? fs::path(argv[1]) : fs::temp_directory_path() / "dpa-portable-files";
   fs::remove_all(dir);
   fs::create_directories(dir);

@@ -15,6 +15,7 @@
 
 #include "dpa/core/error.hpp"
 #include "dpa/core/types.hpp"
+#include "dpa/detail/huge_pages.hpp"
 
 namespace dpa {
 
@@ -29,7 +30,7 @@ public:
   Index size() const { return size_; }
 
   void reserve(Index n) {
-    if (n > data_.cols()) data_.conservativeResize(Eigen::NoChange, n);
+    if (n > data_.cols()) set_capacity(n);
   }
 
   template <typename Derived>
@@ -50,7 +51,13 @@ public:
 
 private:
   void grow_to(Index n) {
-    if (n > data_.cols()) data_.conservativeResize(Eigen::NoChange, std::max<Index>(n, 2 * data_.cols() + 16));
+    if (n > data_.cols()) set_capacity(std::max<Index>(n, 2 * data_.cols() + 16));
+  }
+
+  // A large store asks for huge pages: filling it then faults far fewer pages in.
+  void set_capacity(Index columns) {
+    data_.conservativeResize(Eigen::NoChange, columns);
+    advise_huge_pages(data_.data(), sizeof(Scalar) * static_cast<std::size_t>(data_.size()));
   }
 
   Points data_;
@@ -248,9 +255,18 @@ public:
   bool empty() const { return size() == 0; }
   Index state_dim() const { return states_.dim(); }
   Scalar mask_tolerance() const { return tolerance_; }
+  // Room for `rows` rows in every per-row array, so that reading a table does not copy them as they grow.
   void reserve(Index rows) {
     states_.reserve(rows);
     next_states_.reserve(rows);
+    const auto n = u(rows);
+    options_.reserve(n);
+    rewards_.reserve(n);
+    episodes_.reserve(n);
+    done_.reserve(n);
+    goal_.reserve(n);
+    next_offsets_.reserve(n + 1);
+    mask_ids_.reserve(n);
   }
 
   // Records that an episode starts from `initial_state` (the reset state). Rows appended for a new

@@ -1,6 +1,6 @@
-// Which system interfaces the library's file input and output may use. With POSIX (Linux, macOS,
-// the BSDs) inputs are opened without blocking and checked with fstat; elsewhere, or with
-// DPA_NO_POSIX defined, the same functions use the standard library alone.
+// Which system interfaces the library may use. With POSIX (Linux, macOS, the BSDs) inputs are opened
+// without blocking and checked with fstat, and large tables may ask for huge pages (<sys/mman.h>);
+// elsewhere, or with DPA_NO_POSIX defined, the same functions use the standard library alone.
 #pragma once
 
 #if !defined(DPA_NO_POSIX) && __has_include(<unistd.h>) && __has_include(<fcntl.h>) && __has_include(<sys/stat.h>)
@@ -10,7 +10,7 @@
 #endif
 
 #if DPA_POSIX_FILES && __has_include(<sys/mman.h>)
-#define DPA_MMAP_FILES 1
+#define DPA_MEMORY_ADVICE 1
 #else
-#define DPA_MMAP_FILES 0
+#define DPA_MEMORY_ADVICE 0
 #endif
