@@ -31,6 +31,7 @@ struct ModelRules {
   bool reuse_sigmoid = false;      // PreconditionConfig::reuse_sigmoid
   double keep_agreement = 0;       // PreconditionConfig::keep_agreement (0 = off: refit every build)
   bool whole_factors = false;      // PreconditionConfig::whole_factors
+  double interchangeable = 0;      // SymbolConfig::interchangeable_tolerance (0 = off)
 
   ModelRules() : ModelRules(dpa::AbstractionConfig::recommended(), dpa::learn::PreconditionSvmConfig::recommended()) {}
   ModelRules(const dpa::AbstractionConfig& c, const dpa::learn::PreconditionSvmConfig& svm)
@@ -43,7 +44,8 @@ struct ModelRules {
         reuse_settings(c.precondition.reuse_growth),
         reuse_sigmoid(c.precondition.reuse_sigmoid),
         keep_agreement(c.precondition.keep_agreement),
-        whole_factors(c.precondition.whole_factors) {}
+        whole_factors(c.precondition.whole_factors),
+        interchangeable(c.symbols.interchangeable_tolerance) {}
 
   static ModelRules recommended() { return {}; }
   static ModelRules reference() {
@@ -63,6 +65,7 @@ struct ModelRules {
     config.precondition.reuse_sigmoid = reuse_sigmoid;
     config.precondition.keep_agreement = keep_agreement;
     config.precondition.whole_factors = whole_factors;
+    config.symbols.interchangeable_tolerance = interchangeable;
     svm.resolve_conflicts = resolve_conflicts;
   }
 };
@@ -102,6 +105,10 @@ class RuleOptions {
         ->check(CLI::Range(0.0, 1.0));
     flag("--whole-factors", rules.whole_factors, ref.whole_factors,
          "a precondition reads every variable of each factor it selects a variable of");
+    value("--interchangeable-symbols", rules.interchangeable, ref.interchangeable,
+          "two symbols of a factor whose ranges meet are one when the initiation data do not tell them apart "
+          "and no precondition or goal classifier differs on them by more than this mean probability (0 = off)")
+        ->check(CLI::Range(0.0, 1.0));
     reuse_sigmoid_ = flag("--reuse-sigmoid", rules.reuse_sigmoid, ref.reuse_sigmoid,
                           "with --reuse-settings, keep the reused precondition's Platt sigmoid too (one SVM fit "
                           "instead of six); off when --reuse-settings is 0 unless given");

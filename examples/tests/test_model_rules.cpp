@@ -45,6 +45,8 @@ TEST_CASE("model rules: the programs' defaults are the recommended rules", "[exa
   CHECK(p.rules.split_gap == 0);
   CHECK(p.rules.mutual_symbols);
   CHECK(p.rules.observed_grounding);
+  CHECK(p.rules.whole_factors);
+  CHECK(p.rules.interchangeable == 0);  // measured, not made a default (examples/results/README.md)
   CHECK(p.narrow_goal);
   CHECK(p.goal_states == 5);
 
@@ -58,6 +60,11 @@ TEST_CASE("model rules: the programs' defaults are the recommended rules", "[exa
   CHECK(config.precondition.keep_agreement == 0.99);
   CHECK(config.symbols.identity == dpa::abstraction::SymbolIdentity::mutual_coverage);
   CHECK(config.grounding.evidence_rows == 2);
+  CHECK(config.symbols.interchangeable_tolerance == 0);
+  const auto on = parse({"--interchangeable-symbols", "0.1"});
+  CHECK(on.rules.interchangeable == 0.1);
+  on.rules.apply(config, svm);
+  CHECK(config.symbols.interchangeable_tolerance == 0.1);
 }
 
 TEST_CASE("model rules: --reference-rules turns off every rule not given, in any order", "[examples][rules]") {
@@ -69,6 +76,7 @@ TEST_CASE("model rules: --reference-rules turns off every rule not given, in any
   CHECK(ref.rules.keep_agreement == 0);
   CHECK_FALSE(ref.rules.mutual_symbols);
   CHECK_FALSE(ref.rules.observed_grounding);
+  CHECK(ref.rules.interchangeable == 0);
   CHECK_FALSE(ref.narrow_goal);
   CHECK(ref.goal_states == 0);
 
@@ -82,6 +90,7 @@ TEST_CASE("model rules: --reference-rules turns off every rule not given, in any
   CHECK(ref.rules.keep_agreement == library.precondition.keep_agreement);
   CHECK(library.symbols.identity == dpa::abstraction::SymbolIdentity::mean_and_range);
   CHECK(library.grounding.evidence_rows == 0);
+  CHECK(library.symbols.interchangeable_tolerance == ref.rules.interchangeable);
 
   for (const auto& args : {std::vector<std::string>{"--reference-rules", "--resolve-conflicts", "--goal-states", "3"},
                            std::vector<std::string>{"--resolve-conflicts", "--goal-states", "3", "--reference-rules"}}) {

@@ -204,6 +204,19 @@ TEST_CASE("pipeline: with whole_factors each precondition's classifier is handed
   }
 }
 
+TEST_CASE("pipeline: interchangeable symbols leave the corridor's three cells and its door apart", "[abstraction][pipeline]") {
+  // Every cell is a place an option tells from the others, so turning the merge on changes nothing.
+  const auto& c = corridor_model();
+  dpa::AbstractionConfig config;
+  config.option_names = {"right", "toggle"};
+  dpa::Rng a(5), b(5);
+  const auto off = KnnAbstraction(config).build(c.id, c.td, a);
+  config.symbols.interchangeable_tolerance = 0.1;
+  const auto on = KnnAbstraction(config).build(c.id, c.td, b);
+  CHECK(on.symbol_count() == off.symbol_count());
+  CHECK(dpa::ppddl::to_text(on.domain()) == dpa::ppddl::to_text(off.domain()));
+}
+
 TEST_CASE("pipeline: bad inputs are errors that say what is wrong", "[abstraction][pipeline]") {
   const auto& c = corridor_model();
   KnnAbstraction abstraction;
@@ -225,6 +238,16 @@ TEST_CASE("pipeline: bad inputs are errors that say what is wrong", "[abstractio
     CHECK_THROWS_WITH(KnnAbstraction(config), Catch::Contains("coverage 1.5"));
     config.symbols.coverage = std::nan("");
     CHECK_THROWS_WITH(KnnAbstraction(config), Catch::Contains("must be in (0, 1]"));
+  }
+  SECTION("an interchangeable tolerance that is negative or not finite, or no context") {
+    dpa::AbstractionConfig config;
+    config.symbols.interchangeable_tolerance = -0.1;
+    CHECK_THROWS_WITH(KnnAbstraction(config), Catch::Contains("interchangeable_tolerance -0.1"));
+    config.symbols.interchangeable_tolerance = std::nan("");
+    CHECK_THROWS_WITH(KnnAbstraction(config), Catch::Contains("must be finite and >= 0"));
+    config.symbols.interchangeable_tolerance = 0.1;
+    config.symbols.interchangeable_context = 0;
+    CHECK_THROWS_WITH(KnnAbstraction(config), Catch::Contains("interchangeable_context 0"));
   }
   SECTION("negative evidence rows") {
     dpa::AbstractionConfig config;

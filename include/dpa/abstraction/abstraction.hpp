@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -22,6 +23,7 @@
 #include "dpa/abstraction/factors.hpp"
 #include "dpa/abstraction/goal.hpp"
 #include "dpa/abstraction/grounding.hpp"
+#include "dpa/abstraction/interchangeable.hpp"
 #include "dpa/abstraction/observation.hpp"
 #include "dpa/abstraction/operators.hpp"
 #include "dpa/abstraction/partition.hpp"
@@ -379,6 +381,10 @@ public:
     check_precondition_config(config_.precondition);
     const double c = config_.symbols.coverage;
     if (!(c > 0 && c <= 1)) fail("AbstractionConfig: symbols.coverage {} must be in (0, 1]", c);
+    const double t = config_.symbols.interchangeable_tolerance;
+    if (!(t >= 0) || !std::isfinite(t)) fail("AbstractionConfig: symbols.interchangeable_tolerance {} must be finite and >= 0", t);
+    if (config_.symbols.interchangeable_context < 1)
+      fail("AbstractionConfig: symbols.interchangeable_context {} must be >= 1", config_.symbols.interchangeable_context);
     if (config_.grounding.evidence_rows < 0)
       fail("AbstractionConfig: grounding.evidence_rows {} must be >= 0", config_.grounding.evidence_rows);
     if (config_.grounding.require_joint_support && !config_.grounding.require_support)
@@ -543,6 +549,7 @@ public:
       for (std::size_t k = 0; k < m.partitions_.size(); ++k)
         for (const auto& e : m.effects_[k])
           m.add_lists_[k].push_back(add_effect_symbols(m.vocabulary_, m.factors_, e, config_.symbols, streams));
+      if (config_.symbols.interchangeable_tolerance > 0) merge_interchangeable(m, transitions, initiation, goal_classifier, seed);
       report.seconds.symbols = w.seconds();
       if (config_.progress) config_.progress("symbols", report.seconds.symbols);
     }
@@ -607,6 +614,63 @@ private:
     } catch (const Error& e) {
       throw Error(fmt::format("Abstraction::build ({}, option {} partition {}): {}", stage, p.option, p.index, e.what()));
     }
+  }
+
+  // SymbolConfig::interchangeable_tolerance (interchangeable.hpp): symbols of a factor that neither
+  // the initiation data nor a precondition or the goal classifier tells apart become one, fitted on
+  // the rows of both;
+  // the add lists and start symbols follow the new ids.
+  void merge_interchangeable(Model& m, const TransitionData& transitions, const InitiationData& initiation,
+                             const std::optional<GoalClassifier<Classifier>>& goal_classifier, std::uint64_t seed) const {
+    const Index cap = config_.symbols.interchangeable_context;
+    std::vector<SymbolJudge<Classifier>> judges;
+    for (std::size_t k = 0; k < m.partitions_.size(); ++k) {
+      const auto& pre = m.preconditions_[k];
+      if (pre.is_always()) continue;
+      judges.push_back({&pre, gather(transitions.states(), evenly_spaced(m.partitions_[k].rows(), cap)),
+                        m.factors_.touching(pre.mask())});
+    }
+    if (goal_classifier) {
+      std::vector<Index> all(static_cast<std::size_t>(goal_classifier->positives.cols()));
+      for (std::size_t c = 0; c < all.size(); ++c) all[c] = static_cast<Index>(c);
+      judges.push_back({&goal_classifier->classifier, gather(goal_classifier->positives, evenly_spaced(all, cap)),
+                        m.factors_.touching(goal_classifier->classifier.mask())});
+    }
+    const FeasibilityWitness data(m.vocabulary_, m.factors_.size(), initiation);
+    const auto groups = interchangeable_groups(m.vocabulary_, m.factors_, std::span<const SymbolJudge<Classifier>>(judges),
+                                               config_.symbols.interchangeable_tolerance, &data);
+    if (groups.size() == m.vocabulary_.size()) return;
+    // An old symbol's rows: the reset states if it is a start symbol, and the end states of every
+    // outcome that asserts it, on its factor's variables.
+    auto data_of = [&](int s) {
+      const auto& vars = m.vocabulary_[static_cast<std::size_t>(s)].variables();
+      std::vector<Points> parts;
+      if (std::find(m.start_symbols_.begin(), m.start_symbols_.end(), s) != m.start_symbols_.end()) {
+        const Points initial(transitions.initial_states());
+        std::vector<Index> cols(static_cast<std::size_t>(initial.cols()));
+        for (std::size_t c = 0; c < cols.size(); ++c) cols[c] = static_cast<Index>(c);
+        parts.push_back(gather(initial, cols, vars));
+      }
+      for (std::size_t k = 0; k < m.partitions_.size(); ++k)
+        for (std::size_t j = 0; j < m.add_lists_[k].size(); ++j) {
+          const auto& add = m.add_lists_[k][j];
+          if (std::find(add.begin(), add.end(), s) != add.end())
+            parts.push_back(gather(transitions.next_states(), m.partitions_[k].outcomes[j].rows, vars));
+        }
+      Index cols = 0;
+      for (const auto& p : parts) cols += p.cols();
+      Points out(static_cast<Index>(vars.size()), cols);
+      Index at = 0;
+      for (const auto& p : parts) out.middleCols(at, p.cols()) = p, at += p.cols();
+      return out;
+    };
+    auto [vocabulary, new_id] = merge_symbol_groups(m.vocabulary_, groups, std::function<Points(int)>(data_of), density_,
+                                                    config_.symbols, seed);
+    m.vocabulary_ = std::move(vocabulary);
+    for (auto& lists : m.add_lists_)
+      for (auto& add : lists)
+        for (int& s : add) s = new_id[static_cast<std::size_t>(s)];
+    for (int& s : m.start_symbols_) s = new_id[static_cast<std::size_t>(s)];
   }
 
   AbstractionConfig config_;

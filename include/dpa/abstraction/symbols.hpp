@@ -43,6 +43,11 @@ struct SymbolConfig {
   double mean_gap = 0.1;  // mean_and_range: Euclidean distance of the sample means
   bool range_test = true;  // mean_and_range: the sample ranges must meet in every variable
   double coverage = 0.5;  // mutual_coverage: the share of each other's samples each must hold on
+  // Interchangeable symbols (interchangeable.hpp): two symbols of a factor whose ranges meet become
+  // one when the initiation data do not tell them apart and no precondition or goal classifier
+  // differs on them by more than this (mean probability, and share of feasible steps). 0 = off.
+  double interchangeable_tolerance = 0;
+  Index interchangeable_context = 64;  // states per classifier for that comparison
 };
 
 template <typename Density>
@@ -172,6 +177,18 @@ public:
     candidate.start_ = start;
     symbols_.push_back(std::move(candidate));
     return symbols_.back().id_;
+  }
+
+  // The given symbols as a vocabulary, ids in order; start[k] marks start symbols.
+  static Vocabulary from_symbols(std::vector<Symbol<Density>> symbols, const std::vector<bool>& start) {
+    if (start.size() != symbols.size()) fail("Vocabulary::from_symbols: {} start flags for {} symbols", start.size(), symbols.size());
+    Vocabulary v;
+    for (std::size_t k = 0; k < symbols.size(); ++k) {
+      symbols[k].id_ = static_cast<int>(k);
+      symbols[k].start_ = start[k];
+    }
+    v.symbols_ = std::move(symbols);
+    return v;
   }
 
   // Saves or restores the symbols; their densities are restored into copies of `prototype`.
