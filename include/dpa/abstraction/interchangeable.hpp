@@ -1,6 +1,6 @@
-// Interchangeable symbols: two symbols of one factor whose sample ranges meet, and which no
-// precondition and not the goal classifier tells apart, are one place to the model. They become one
-// symbol, fitted on the data of both. A place reached two ways (a ladder from the left and from the
+// Interchangeable symbols: two symbols of one factor whose sample ranges meet, and which neither the
+// initiation data nor a precondition or the goal classifier tells apart, are one place to the model.
+// They become one symbol, fitted on the data of both. A place reached two ways (a ladder from the left and from the
 // right, a floor by a climb that stops a pixel early) otherwise gives two near-copies of a symbol, and
 // an option's outcome is then split over them as if the world had two outcomes where it has one.
 #pragma once
@@ -59,7 +59,7 @@ class FeasibilityWitness {
 public:
   template <typename Density>
   FeasibilityWitness(const Vocabulary<Density>& vocabulary, std::size_t factors, const InitiationData& initiation)
-      : initiation_(&initiation), factors_(factors) {
+      : initiation_(&initiation) {
     // The rows of one step share its state: observe each run of equal states once.
     for (Index r = 0; r < initiation.size(); ++r)
       if (first_.empty() || initiation.state(r) != initiation.state(first_.back())) first_.push_back(r);
@@ -105,7 +105,6 @@ public:
 
 private:
   const InitiationData* initiation_;
-  std::size_t factors_;
   std::vector<Index> first_;                    // the first row of each distinct state, and the end
   std::vector<std::vector<int>> observed_;      // per distinct state, the symbol observed per factor
   std::vector<std::map<int, std::vector<std::size_t>>> with_;  // per factor and symbol, its distinct states
