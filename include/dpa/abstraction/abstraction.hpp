@@ -618,8 +618,7 @@ private:
 
   // SymbolConfig::interchangeable_tolerance (interchangeable.hpp): symbols of a factor that neither
   // the initiation data nor a precondition or the goal classifier tells apart become one, fitted on
-  // the rows of both;
-  // the add lists and start symbols follow the new ids.
+  // the rows of both; the add lists and start symbols follow the new ids.
   void merge_interchangeable(Model& m, const TransitionData& transitions, const InitiationData& initiation,
                              const std::optional<GoalClassifier<Classifier>>& goal_classifier, std::uint64_t seed) const {
     const Index cap = config_.symbols.interchangeable_context;
@@ -657,12 +656,7 @@ private:
           if (std::find(add.begin(), add.end(), s) != add.end())
             parts.push_back(gather(transitions.next_states(), m.partitions_[k].outcomes[j].rows, vars));
         }
-      Index cols = 0;
-      for (const auto& p : parts) cols += p.cols();
-      Points out(static_cast<Index>(vars.size()), cols);
-      Index at = 0;
-      for (const auto& p : parts) out.middleCols(at, p.cols()) = p, at += p.cols();
-      return out;
+      return side_by_side(parts, static_cast<Index>(vars.size()));
     };
     auto [vocabulary, new_id] = merge_symbol_groups(m.vocabulary_, groups, std::function<Points(int)>(data_of), density_,
                                                     config_.symbols, seed);

@@ -64,6 +64,16 @@ Points gather(const Eigen::MatrixBase<Derived>& points, std::span<const Index> c
   return out;
 }
 
+// The columns of each part in turn, as one matrix of `rows` rows (every part has that many).
+inline Points side_by_side(const std::vector<Points>& parts, Index rows) {
+  Index cols = 0;
+  for (const auto& p : parts) cols += p.cols();
+  Points out(rows, cols);
+  Index at = 0;
+  for (const auto& p : parts) out.middleCols(at, p.cols()) = p, at += p.cols();
+  return out;
+}
+
 // Positions of `subset` inside the sorted variable list `within` (both ascending); fails when a
 // variable is missing, which would mean a mask that is not a union of the given variables.
 inline std::vector<int> positions_in(std::span<const int> subset, std::span<const int> within, const char* what) {

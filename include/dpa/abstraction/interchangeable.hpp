@@ -206,17 +206,14 @@ std::pair<Vocabulary<Density>, std::vector<int>> merge_symbol_groups(const Vocab
       merged.push_back(first);
     } else {
       std::vector<Points> parts;
-      Index cols = 0;
       for (int s : members) {
         parts.push_back(data_of(s));
         if (parts.back().rows() != static_cast<Index>(first.variables().size()))
           fail("merge_symbol_groups: the data of symbol {} has {} variables, its factor {}", s, parts.back().rows(),
                first.variables().size());
-        cols += parts.back().cols();
       }
-      Points all(static_cast<Index>(first.variables().size()), cols);
-      Index at = 0;
-      for (const auto& p : parts) all.middleCols(at, p.cols()) = p, at += p.cols();
+      const Points all = side_by_side(parts, static_cast<Index>(first.variables().size()));
+      const Index cols = all.cols();
       Rng fit = task_rng(seed, Stage::symbol_merge, 2 * g), draw = task_rng(seed, Stage::symbol_merge, 2 * g + 1);
       Density d = prototype;
       d.fit(all, fit);
