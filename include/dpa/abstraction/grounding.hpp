@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <numeric>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -19,6 +20,7 @@
 
 #include "dpa/abstraction/common.hpp"
 #include "dpa/abstraction/factors.hpp"
+#include "dpa/abstraction/product_scoring.hpp"
 #include "dpa/abstraction/symbols.hpp"
 #include "dpa/core/error.hpp"
 #include "dpa/core/types.hpp"
@@ -90,7 +92,37 @@ struct GroundingStats {
   }
 };
 
+// A classifier as find_conjunctions' scorer: its probabilities, and for a ClassifierSeparable one the
+// product path (product_scoring.hpp), which scores combinations of symbol samples without
+// assembling them.
+template <typename Classifier>
+struct ClassifierScorer {
+  const Classifier& classifier;
+  Eigen::VectorXd operator()(const Points& X) const { return classifier.probabilities(X); }
+  template <typename Density>
+  std::optional<Eigen::MatrixXd> combinations(const std::vector<std::vector<int>>& assignments,
+                                              const std::vector<Mask>& slot_variables,
+                                              const Vocabulary<Density>& vocabulary, const Points& context, Index n) const {
+    if constexpr (ClassifierSeparable<Classifier>)
+      return product_probabilities(classifier, assignments, slot_variables, vocabulary, context, n);
+    else
+      return std::nullopt;
+  }
+};
+
 namespace detail {
+
+// The probabilities (assignments x n) of the assignments' points from the scorer's product path,
+// when it has one that applies.
+template <typename Scorer, typename Density>
+std::optional<Eigen::MatrixXd> combinations(const Scorer& scorer, const std::vector<std::vector<int>>& assignments,
+                                            const std::vector<Mask>& slot_variables,
+                                            const Vocabulary<Density>& vocabulary, const Points& context, Index n) {
+  if constexpr (requires { scorer.combinations(assignments, slot_variables, vocabulary, context, n); })
+    return scorer.combinations(assignments, slot_variables, vocabulary, context, n);
+  else
+    return std::nullopt;
+}
 
 // Writes symbol `s`'s samples into rows of its factor of the columns [offset, offset + n).
 template <typename Density>
@@ -108,8 +140,13 @@ inline void put_context(Points& X, Index offset, Index n, const Points& context)
 // Scores assignments (each: symbol ids per factor slot, -1 = take the context's values) in batches.
 template <typename Density, typename Scorer>
 std::vector<double> score_assignments(const std::vector<std::vector<int>>& assignments, const Vocabulary<Density>& vocabulary,
-                                      const Points& context, Index n, Index batch, const Scorer& scorer) {
+                                      const Points& context, Index n, Index batch, const Scorer& scorer,
+                                      const std::vector<Mask>& slot_variables) {
   std::vector<double> out(assignments.size());
+  if (const auto p = combinations(scorer, assignments, slot_variables, vocabulary, context, n)) {
+    for (std::size_t a = 0; a < assignments.size(); ++a) out[a] = p->row(static_cast<Index>(a)).mean();
+    return out;
+  }
   const std::size_t step = static_cast<std::size_t>(std::max<Index>(batch, 1));
   for (std::size_t start = 0; start < assignments.size(); start += step) {
     const std::size_t end = std::min(assignments.size(), start + step);
@@ -160,7 +197,6 @@ std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const
                                            std::span<const char> allowed = {}) {
   if (!allowed.empty() && allowed.size() != vocabulary.size())
     fail("find_conjunctions: {} symbol flags for a vocabulary of {} symbols", allowed.size(), vocabulary.size());
-  (void)factors;
   if (context.cols() == 0) fail("find_conjunctions: no context states");
   GroundingStats stats;
   std::vector<Conjunction> out;
@@ -179,6 +215,8 @@ std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const
     return out;
   }
   const Points prune_context = context.leftCols(std::min(context.cols(), std::max<Index>(config.prune_context, 1)));
+  std::vector<Mask> slot_variables(F);
+  for (std::size_t k = 0; k < F; ++k) slot_variables[k] = factors[static_cast<std::size_t>(factor_ids[k])];
 
   if (config.require_joint_support && !config.require_support)
     fail("GroundingConfig: require_joint_support needs require_support");
@@ -212,6 +250,15 @@ std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const
     }
     if (all.empty()) continue;
     const Index m = prune_context.cols();
+    std::vector<std::vector<int>> alone(all.size(), std::vector<int>(F, -1));
+    for (std::size_t c = 0; c < all.size(); ++c) alone[c][k] = all[c];
+    if (const auto p = detail::combinations(scorer, alone, slot_variables, vocabulary, prune_context, m)) {
+      for (std::size_t c = 0; c < all.size(); ++c) {
+        if (p->row(static_cast<Index>(c)).maxCoeff() >= config.prune_threshold) cand[k].push_back(all[c]);
+        else ++stats.pruned;
+      }
+      continue;
+    }
     Points X(context.rows(), static_cast<Index>(all.size()) * m);
     for (std::size_t c = 0; c < all.size(); ++c) {
       const Index offset = static_cast<Index>(c) * m;
@@ -258,7 +305,7 @@ std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const
           next.back()[k] = id;
         }
       if (k + 1 < F && static_cast<Index>(next.size()) > config.beam_width) {
-        const auto scores = detail::score_assignments(next, vocabulary, context, n, config.batch, scorer);
+        const auto scores = detail::score_assignments(next, vocabulary, context, n, config.batch, scorer, slot_variables);
         stats.scored += static_cast<Index>(next.size());
         std::vector<std::size_t> order(next.size());
         std::iota(order.begin(), order.end(), 0);
@@ -273,7 +320,7 @@ std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const
     }
     full = std::move(beam);
   }
-  const auto scores = detail::score_assignments(full, vocabulary, context, n, config.batch, scorer);
+  const auto scores = detail::score_assignments(full, vocabulary, context, n, config.batch, scorer, slot_variables);
   stats.scored += static_cast<Index>(full.size());
   for (std::size_t i = 0; i < full.size(); ++i) {
     if (!(scores[i] > accept)) continue;

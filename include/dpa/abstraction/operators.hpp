@@ -243,7 +243,7 @@ std::vector<GroundedAction> ground_partition(const Partition& partition, int par
     accepted.push_back(Conjunction{{}, 1.0});
   } else {
     pre_factors = factors.touching(precondition.mask());
-    auto scorer = [&](const Points& X) { return precondition.probabilities(X); };
+    const ClassifierScorer<Classifier> scorer{*precondition.classifier()};
     accepted = find_conjunctions(scorer, pre_factors, factors, vocabulary, context, config.low_threshold, config, stats);
     if (observed) {
       // The conjunctions the partition's executions started in, on the precondition's factors (a

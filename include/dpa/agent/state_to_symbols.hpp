@@ -253,7 +253,7 @@ public:
     }
     // 4. the bounded subset search, scored on the ball's real states for the unsearched variables.
     const Points context = abstraction::gather(visited, pos_cols);
-    auto scorer = [&](const Points& X) { return Eigen::VectorXd(c.probabilities(X)); };
+    const abstraction::ClassifierScorer<Classifier> scorer{c};
     const std::vector<char> allowed = candidate_symbols(target, model, out.factors);
     auto search = [&](const std::vector<int>& fs) {
       return abstraction::find_conjunctions(scorer, fs, factors, model.vocabulary(), context, config_.min_score - 1e-12,

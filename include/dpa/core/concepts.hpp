@@ -142,6 +142,13 @@ concept ProbabilisticClassifier = std::copy_constructible<C> && ClassifierFit<C>
 //                                          variables that belong together (the build's factors): a fit
 //                                          reads all of a group or none of it (PreconditionConfig::
 //                                          whole_factors). Without it the classifier picks single variables.
+//   Index term_count() const              separable scores (ClassifierSeparable below): with a
+//   Eigen::MatrixXd group_terms(vars, V) const
+//   const Eigen::VectorXd& term_weights() const
+//   double probability_of_sum(double) const
+//                                          nonzero term count, grounding scores the combinations of
+//                                          symbol samples from per-factor terms instead of assembling
+//                                          every combined point (abstraction/product_scoring.hpp).
 // A classifier-specific rule (such as learn::PreconditionSvmConfig::resolve_conflicts) belongs to that
 // classifier's own config; another classifier simply has no such rule.
 template <typename C>
@@ -162,6 +169,22 @@ concept ClassifierReusesCalibration =
     ClassifierReusesSettings<C> && requires(const C& c, C& m, const Points& X, const Labels& y, Rng& rng) {
       m.fit_with(c.calibrated_settings(), X, y, rng);
     };
+
+// ClassifierSeparable: P(y = 1 | x) = g(sum_t w_t prod_G k_t(x_G)) for any split of the variables into
+// groups G, as for an RBF kernel machine (exp(-gamma |x - s|^2) is the product of its groups' factors).
+//   term_count()                 the number of terms t; 0 when the fitted model is not separable (a
+//                                linear kernel), and then only probabilities() is used.
+//   group_terms(vars, V)         terms x points: k_t of the columns of V, whose rows are the state
+//                                variables `vars`; a matrix of 0 rows when it reads none of them (all 1).
+//   term_weights(), probability_of_sum(s)
+//                                w_t, and g.
+template <typename C>
+concept ClassifierSeparable = requires(const C& c, std::span<const int> vars, const Points& V, double s) {
+  { c.term_count() } -> std::convertible_to<Index>;
+  { c.group_terms(vars, V) } -> std::convertible_to<Eigen::MatrixXd>;
+  { c.term_weights() } -> std::convertible_to<Eigen::VectorXd>;
+  { c.probability_of_sum(s) } -> std::convertible_to<double>;
+};
 
 template <typename C>
 constexpr bool check_probabilistic_classifier() {

@@ -442,6 +442,21 @@ public:
     return svm_.decision_values(project(X));
   }
 
+  // Separable scores (ClassifierSeparable): the SVM's kernel factored over groups of state variables.
+  Index term_count() const { return dim_ > 0 ? svm_.term_count() : 0; }
+  Eigen::MatrixXd group_terms(std::span<const int> vars, const Points& V) const {
+    if (static_cast<Index>(vars.size()) != V.rows())
+      fail("PreconditionSvm::group_terms: {} variables for {} rows", vars.size(), V.rows());
+    std::vector<Index> dims, rows;
+    for (std::size_t a = 0; a < features_.size(); ++a)
+      if (auto at = std::find(vars.begin(), vars.end(), features_[a]); at != vars.end())
+        dims.push_back(static_cast<Index>(a)), rows.push_back(static_cast<Index>(at - vars.begin()));
+    if (dims.empty()) return Eigen::MatrixXd(0, V.cols());
+    return svm_.partial_kernel(dims, V, rows);
+  }
+  const Eigen::VectorXd& term_weights() const { return svm_.term_weights(); }
+  double probability_of_sum(double s) const { return svm_.probability_of_sum(s); }
+
 private:
   void check(Index rows, const char* what) const {
     if (dim_ == 0) fail("PreconditionSvm::{}: called before fit", what);

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <span>
 #include <tuple>
 #include <utility>
 #include <vector>
@@ -177,6 +178,38 @@ public:
     for (Index k = 0; k < f.size(); ++k) f(k) = detail::sigmoid_probability(f(k), a_, b_);
     return f;
   }
+  // Separable scores (core/concepts.hpp, ClassifierSeparable): P = g(sum_t w_t prod_G k_t(x_G)), the
+  // RBF kernel of each support vector t factored over groups G of the input dimensions. 0 terms for a
+  // linear kernel or a model without probabilities.
+  Index term_count() const {
+    return fitted() && has_probability_ && config_.kernel == RbfSvmConfig::Kernel::rbf ? coef_.size() : 0;
+  }
+  // exp(-gamma sum_r (V(rows[r], i) - sv_t(dims[r]))^2): support vectors x columns of V; `dims` are
+  // input dimensions of the model, `rows` the rows of V that hold them.
+  Eigen::MatrixXd partial_kernel(std::span<const Index> dims, const Points& V, std::span<const Index> rows) const {
+    if (term_count() == 0) fail("RbfSvm::partial_kernel: the model is not an RBF model with probabilities");
+    if (dims.size() != rows.size()) fail("RbfSvm::partial_kernel: {} dimensions for {} rows", dims.size(), rows.size());
+    Eigen::MatrixXd D = Eigen::MatrixXd::Zero(support_.cols(), V.cols());
+    for (std::size_t r = 0; r < dims.size(); ++r) {
+      if (dims[r] < 0 || dims[r] >= dim_ || rows[r] < 0 || rows[r] >= V.rows())
+        fail("RbfSvm::partial_kernel: dimension {} (of {}) from row {} (of {})", dims[r], dim_, rows[r], V.rows());
+      const Eigen::ArrayXd sv = support_.row(dims[r]).transpose().array();
+      for (Index i = 0; i < V.cols(); ++i) D.col(i).array() += (sv - V(rows[r], i)).square();
+    }
+    if (!D.allFinite()) fail("RbfSvm::partial_kernel: V holds a NaN or infinite value");
+    return (-config_.gamma * D.array()).exp().matrix();
+  }
+  // The same with the rows of V as the input dimensions `vars` (ClassifierSeparable).
+  Eigen::MatrixXd group_terms(std::span<const int> vars, const Points& V) const {
+    std::vector<Index> dims, rows;
+    for (std::size_t r = 0; r < vars.size(); ++r)
+      if (vars[r] >= 0 && vars[r] < dim_) dims.push_back(vars[r]), rows.push_back(static_cast<Index>(r));
+    if (dims.empty()) return Eigen::MatrixXd(0, V.cols());
+    return partial_kernel(dims, V, rows);
+  }
+  const Eigen::VectorXd& term_weights() const { return coef_; }
+  double probability_of_sum(double s) const { return detail::sigmoid_probability(s - rho_, a_, b_); }
+
   // The predicted class (decision value > 0), 0 or 1, per column.
   Labels predict(const Points& X) const { return (decision_values(X).array() > 0).cast<int>(); }
 
