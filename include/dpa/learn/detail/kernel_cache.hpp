@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 
 #include "dpa/core/types.hpp"
+#include "dpa/detail/huge_pages.hpp"
 
 namespace dpa::learn::detail {
 
@@ -79,7 +80,11 @@ public:
     Index slot;
     if (used_ < capacity_) {
       // Uninitialised: only the slots in use are ever touched (a zeroed pool costs a 100 MB memset).
-      if (!pool_) pool_.reset(new float[static_cast<std::size_t>(capacity_ * n_)]);
+      // Huge pages where granted: filling the rows page-faults far less (detail/huge_pages.hpp).
+      if (!pool_) {
+        pool_.reset(new float[static_cast<std::size_t>(capacity_ * n_)]);
+        dpa::detail::advise_huge_pages(pool_.get(), static_cast<std::size_t>(capacity_ * n_) * sizeof(float));
+      }
       slot = used_++;
       token_of_.push_back(0);
     } else {  // evict the least recently used row
