@@ -201,6 +201,31 @@ TEST_CASE("A goal that already holds gives the empty plan", "[planning][search]"
   }
 }
 
+TEST_CASE("Estimates are remembered for later searches of the same task, and only of it", "[planning][search]") {
+  // s -> x -> y; a second task of the same actions asks for z, which nothing adds.
+  const std::string domain =
+      "(define (domain M) (:predicates (s) (x) (y) (z))"
+      " (:action to-x :parameters () :precondition (s) :effect (and (x) (not (s))))"
+      " (:action to-y :parameters () :precondition (x) :effect (and (y) (not (x)))))";
+  auto to_y = compiled(dpa::test::model_from_text(domain, "(define (problem p) (:domain M) (:init (s)) (:goal (y)))"));
+  auto to_z = compiled(dpa::test::model_from_text(domain, "(define (problem p) (:domain M) (:init (s)) (:goal (z)))"));
+  auto planner = pl::DeterminizedAStar::optimal();
+  REQUIRE_FALSE(planner.solve(to_z, {}));  // every estimate infinite: a dead end at the start
+  CHECK(planner.remembered_estimates() == 1);
+  const auto plan = planner.solve(to_y, {});  // the dead-end estimate of (s) was for the other goal
+  REQUIRE(plan);
+  CHECK(plan->size() == 2);
+  const auto remembered = planner.remembered_estimates();
+  CHECK(remembered == 3);
+  pl::StateBits at_x(to_y.words(), 0);
+  pl::Task::set(at_x.data(), to_y.fact("x"), true);
+  const auto rest = planner.solve_from(to_y, at_x, {});  // the same task from elsewhere: nothing new
+  REQUIRE(rest);
+  CHECK(rest->size() == 1);
+  CHECK(planner.remembered_estimates() == remembered);
+  CHECK(rest->stats.evaluated == 2);  // counted as evaluated all the same
+}
+
 TEST_CASE("Planner configuration is checked", "[planning][search]") {
   CHECK_THROWS_AS(pl::DeterminizedAStar::weighted(0.5), dpa::Error);
   STATIC_REQUIRE(dpa::Planner<pl::DeterminizedAStar, pl::Task, pl::SearchBudget>);

@@ -4,6 +4,7 @@
 // budget, so that an unsolvable or huge task returns "no plan" promptly instead of hanging a loop.
 #pragma once
 
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -15,6 +16,7 @@
 #include "dpa/core/concepts.hpp"
 #include "dpa/core/error.hpp"
 #include "dpa/core/random.hpp"
+#include "dpa/planning/heuristic_memo.hpp"
 #include "dpa/planning/heuristics.hpp"
 #include "dpa/planning/task.hpp"
 
@@ -114,7 +116,10 @@ public:
   const SearchConfig& config() const { return config_; }
   // The statistics of the last solve, also when it returned no plan.
   const SearchStats& last_stats() const { return stats_; }
-  // Nothing to save between cycles (checkpoints): a search depends only on its task, start and budget.
+  // How many states' estimates it remembers for the task it searched last (heuristic_memo.hpp).
+  std::size_t remembered_estimates() const { return memo_.size(); }
+  // Nothing to save between cycles (checkpoints): a search depends only on its task, start and budget
+  // (the remembered estimates only spare work).
   template <typename Archive>
   void serialize(Archive&) {}
 
@@ -127,7 +132,15 @@ public:
     const auto started = std::chrono::steady_clock::now();
     stats_ = {};
     auto ops = determinize(task, config_.cost, config_.min_outcome_probability);
-    RelaxedEvaluator h(task, ops, config_.heuristic);
+    RelaxedEvaluator relaxed(task, ops, config_.heuristic);
+    // Estimates carry over between searches of the same task (heuristic_memo.hpp).
+    memo_.use_for(task_fingerprint(task, config_salt()), task.words());
+    auto h = [&](const Word* s) {
+      if (const auto known = memo_.find(s)) return *known;
+      const double v = relaxed(s);
+      memo_.insert(s, v);
+      return v;
+    };
     Store store(task.words());
     auto finish = [&](std::optional<Plan> result) {
       stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
@@ -297,8 +310,14 @@ private:
     return plan;
   }
 
+  std::uint64_t config_salt() const {
+    std::uint64_t h = splitmix64(static_cast<std::uint64_t>(config_.heuristic) * 4 + static_cast<std::uint64_t>(config_.cost));
+    return splitmix64(h ^ std::bit_cast<std::uint64_t>(config_.min_outcome_probability));
+  }
+
   SearchConfig config_;
   SearchStats stats_;
+  HeuristicMemo memo_;
 };
 
 static_assert(Planner<DeterminizedAStar, Task, SearchBudget>, "DeterminizedAStar must satisfy dpa::Planner");
