@@ -132,6 +132,12 @@ TEST_CASE("product scoring: declines where it does not apply", "[abstraction][gr
   CHECK_FALSE(dpa::abstraction::product_probabilities(linear, one, slots(w, {0}), w.vocabulary, w.context, 10));
   // A symbol that is not on its slot's factor.
   CHECK_FALSE(dpa::abstraction::product_probabilities(w.svm, one, slots(w, {1}), w.vocabulary, w.context, 10));
+  // Bad input is refused with the input named.
+  CHECK_THROWS_WITH(dpa::abstraction::product_probabilities(w.svm, std::vector<std::vector<int>>{{99}}, slots(w, {0}),
+                                                            w.vocabulary, w.context, 10),
+                    Catch::Contains("symbol id 99"));
+  CHECK_THROWS_WITH(dpa::abstraction::product_probabilities(w.svm, one, std::vector<Mask>{{9}}, w.vocabulary, w.context, 10),
+                    Catch::Contains("slot variable 9"));
   // Variables the model does not have give no terms (every factor 1).
   const std::vector<int> outside{7};
   CHECK(w.svm.group_terms(outside, Points::Zero(1, 3)).rows() == 0);

@@ -42,8 +42,17 @@ std::optional<Eigen::MatrixXd> product_probabilities(const Classifier& classifie
   std::vector<std::vector<int>> values(F);
   for (const auto& a : assignments) {
     if (a.size() != F) fail("product_probabilities: an assignment of {} slots for {} slots", a.size(), F);
-    for (std::size_t k = 0; k < F; ++k) values[k].push_back(a[k]);
+    for (std::size_t k = 0; k < F; ++k) {
+      if (a[k] < -1 || a[k] >= static_cast<int>(vocabulary.size()))
+        fail("product_probabilities: symbol id {} in slot {} is not in the vocabulary of {} symbols", a[k], k,
+             vocabulary.size());
+      values[k].push_back(a[k]);
+    }
   }
+  for (const auto& vars : slot_variables)
+    for (int v : vars)
+      if (v < 0 || v >= static_cast<int>(context.rows()))
+        fail("product_probabilities: slot variable {} is not one of the context's {} variables", v, context.rows());
   for (std::size_t k = 0; k < F; ++k) {
     std::sort(values[k].begin(), values[k].end());
     values[k].erase(std::unique(values[k].begin(), values[k].end()), values[k].end());
