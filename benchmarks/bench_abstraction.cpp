@@ -185,8 +185,9 @@ ChainResult run_chain(const dpa::csv::Dataset& data, const std::vector<Prefix>& 
         dpa::Rng rng(c + 1);
         auto model = abstraction.build(d.initiation, d.transitions, rng, incremental && previous ? &*previous : nullptr);
         const auto& r = model.report();
-        std::fprintf(out, "%.3f %d %d %zu\n", r.seconds.total, r.preconditions_kept, r.preconditions_reused,
-                     model.actions().size());
+        std::fprintf(out, "%.3f %d %d %zu %.3f %.3f %.3f %.3f\n", r.seconds.total, r.preconditions_kept,
+                     r.preconditions_reused, model.actions().size(), r.seconds.precondition_refit,
+                     r.seconds.precondition_searched, r.seconds.operators, r.seconds.partition);
         std::fflush(out);
         previous.reset();
         previous.emplace(std::move(model));
@@ -219,18 +220,24 @@ int chain_main(const std::filesystem::path& dir, int threads, double keep) {
              dir.string(), threads, keep);
   const auto scratch = run_chain(data, cycles, false, threads, keep);
   const auto incremental = run_chain(data, cycles, true, threads, keep);
-  fmt::print("{:>5} {:>12} {:>11} | {:>9} {:>11} | {:>9} {:>6} {:>6} {:>11}\n", "cycle", "transitions", "initiation",
-             "scratch s", "actions", "incr. s", "kept", "reused", "actions");
+  // Per incremental build also where its time went: the refitted and the searched preconditions (their
+  // tasks' seconds, summed over threads), and the operators and partitions (wall seconds).
+  fmt::print("{:>5} {:>12} {:>11} | {:>9} {:>11} | {:>9} {:>6} {:>6} {:>11} | {:>7} {:>8} {:>9} {:>10}\n", "cycle",
+             "transitions", "initiation", "scratch s", "actions", "incr. s", "kept", "reused", "actions", "refit s",
+             "search s", "operators", "partitions");
   double sum_s = 0, sum_i = 0;
   for (std::size_t c = 0; c < cycles.size(); ++c) {
-    double ts = 0, ti = 0;
+    double ts = 0, ti = 0, x = 0, refit = 0, search = 0, ops = 0, parts = 0;
     int ks = 0, rs = 0, ki = 0, ri = 0;
     std::size_t as = 0, ai = 0;
-    if (c < scratch.lines.size()) std::sscanf(scratch.lines[c].c_str(), "%lf %d %d %zu", &ts, &ks, &rs, &as);
-    if (c < incremental.lines.size()) std::sscanf(incremental.lines[c].c_str(), "%lf %d %d %zu", &ti, &ki, &ri, &ai);
+    if (c < scratch.lines.size())
+      std::sscanf(scratch.lines[c].c_str(), "%lf %d %d %zu %lf %lf %lf %lf", &ts, &ks, &rs, &as, &x, &x, &x, &x);
+    if (c < incremental.lines.size())
+      std::sscanf(incremental.lines[c].c_str(), "%lf %d %d %zu %lf %lf %lf %lf", &ti, &ki, &ri, &ai, &refit, &search,
+                  &ops, &parts);
     sum_s += ts, sum_i += ti;
-    fmt::print("{:>5} {:>12} {:>11} | {:>9.2f} {:>11} | {:>9.2f} {:>6} {:>6} {:>11}\n", c + 1, cycles[c].transitions,
-               cycles[c].initiation, ts, as, ti, ki, ri, ai);
+    fmt::print("{:>5} {:>12} {:>11} | {:>9.2f} {:>11} | {:>9.2f} {:>6} {:>6} {:>11} | {:>7.2f} {:>8.2f} {:>9.2f} {:>10.2f}\n",
+               c + 1, cycles[c].transitions, cycles[c].initiation, ts, as, ti, ki, ri, ai, refit, search, ops, parts);
   }
   fmt::print("total build seconds: from scratch {:.1f}, incremental {:.1f}\n", sum_s, sum_i);
   fmt::print("peak resident memory: from scratch {:.0f} MiB, incremental {:.0f} MiB\n", scratch.peak_kib / 1024.0,

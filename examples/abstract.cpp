@@ -233,8 +233,11 @@ int run(int argc, char** argv) {
                  ps.tiny_attached);
     if (ps.effect_splits) fmt::print("partitioning: {} effect clusters cut by the split gap\n", ps.effect_splits);
     if (!previous.empty())
-      fmt::print("preconditions: {} of {} kept from the previous build, {} fitted with its settings\n",
-                 r.preconditions_kept, model.partitions().size(), r.preconditions_reused);
+      fmt::print("preconditions: {} of {} kept from the previous build, {} fitted with its settings, {} searched "
+                 "(task seconds {:.2f}, {:.2f}, {:.2f})\n",
+                 r.preconditions_kept, model.partitions().size(), r.preconditions_reused,
+                 model.partitions().size() - static_cast<std::size_t>(r.preconditions_kept + r.preconditions_reused),
+                 r.seconds.precondition_kept, r.seconds.precondition_refit, r.seconds.precondition_searched);
     fmt::print("grounding: {} candidate symbols, {} pruned, {} conjunctions scored{}{}\n", r.grounding.candidates,
                r.grounding.pruned, r.grounding.scored,
                config.grounding.require_joint_support

@@ -97,6 +97,11 @@ TEST_CASE("reuse: a partition that grew within the bound is fitted with the prev
   REQUIRE(learned > 0);
   CHECK(reused == learned);  // 15% more episodes: every learned precondition is within 25%
   CHECK(after.report().preconditions_reused == reused);
+  // The precondition tasks' time goes to what they did: all refits here, all searches before.
+  CHECK(after.report().seconds.precondition_refit > 0);
+  CHECK(after.report().seconds.precondition_kept == 0);
+  CHECK(before.report().seconds.precondition_refit == 0);
+  CHECK(before.report().seconds.precondition_searched > 0);
 
   // The same model as a search would give, where it matters: the corridor's actions.
   dpa::Rng rng3(6);

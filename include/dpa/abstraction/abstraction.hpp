@@ -89,6 +89,9 @@ struct AbstractionConfig {
 struct BuildReport {
   struct Timings {
     double partition = 0, precondition = 0, effect = 0, symbols = 0, operators = 0, goal = 0, total = 0;
+    // The precondition tasks' own seconds (summed over threads) by what each did: kept the previous
+    // build's, refitted with its settings, or searched (and fitted) afresh.
+    double precondition_kept = 0, precondition_refit = 0, precondition_searched = 0;
   } seconds;
   PartitionStats partition;
   GroundingStats grounding;  // over all partitions
@@ -102,7 +105,7 @@ struct BuildReport {
   template <typename Archive>
   void serialize(Archive& ar) {
     ar(seconds.partition, seconds.precondition, seconds.effect, seconds.symbols, seconds.operators, seconds.goal,
-       seconds.total, partition, grounding, goal, partitions_without_actions, partitions_with_beam, preconditions_reused,
+       seconds.total, seconds.precondition_kept, seconds.precondition_refit, seconds.precondition_searched, partition, grounding, goal, partitions_without_actions, partitions_with_beam, preconditions_reused,
        preconditions_kept, goal_found);
   }
 };
@@ -495,6 +498,7 @@ public:
       // Largest training sets first; the goal classifier (capped like the largest) leads.
       std::vector<Index> order{P};
       for (Index i : by_size) order.push_back(i);
+      std::vector<double> task_seconds(m.partitions_.size(), 0.0);
       parallel_for_in_order(order, threads, [&](Index i) {
         if (i == P) {
           Rng r = task_rng(seed, Stage::goal, 0);
@@ -510,15 +514,21 @@ public:
                                            config_.precondition.reuse_overlap))
             before = {&previous->preconditions_[*j], &previous->partitions_[*j], previous->transitions_seen_,
                       previous->initiation_seen_};
+        const Stopwatch task;
         with_context(m.partitions_[k], "precondition", [&] {
           m.preconditions_[k] = learn_precondition(
               transitions, initiation, std::span<const Partition>(m.partitions_).subspan(first, last - first), k - first,
               precondition_prototype, config_.precondition, r, before);
         });
+        task_seconds[k] = task.seconds();
       });
-      for (const auto& p : m.preconditions_) {
+      for (std::size_t k = 0; k < m.preconditions_.size(); ++k) {
+        const auto& p = m.preconditions_[k];
         report.preconditions_reused += p.reused_settings() && !p.kept();
         report.preconditions_kept += p.kept();
+        (p.kept() ? report.seconds.precondition_kept
+                  : p.reused_settings() ? report.seconds.precondition_refit : report.seconds.precondition_searched) +=
+            task_seconds[k];
       }
       report.seconds.precondition = w.seconds();
       if (config_.progress) config_.progress("precondition", report.seconds.precondition);
