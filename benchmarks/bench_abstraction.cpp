@@ -2,11 +2,12 @@
 // effects, preconditions and the whole build, each with 1 and 2 OpenMP threads. The build reports
 // its per-stage wall times as counters (seconds).
 //
-// `bench_abstraction --chain DIR [--threads N] [--keep A]`: the chain of one run's builds instead. DIR
+// `bench_abstraction --chain DIR [--threads N] [--keep A] [--reuse G]`: the chain of one run's builds instead. DIR
 // holds `treasure_game run --save-data`'s transitions.csv, initiation.csv and cycles.csv; for every
 // cycle's prefix of the data it builds the model from scratch and from the previous cycle's model
 // (settings reuse, and the preconditions kept where they label A of the new data right: --keep A,
-// by default the programs' 0.99; --keep 0 refits every changed partition),
+// by default the programs' 0.99; --keep 0 refits every changed partition; a partition searches its
+// settings again once its data grew by G since the last search, by default the programs' 0.25),
 // each chain in a process of its own, and prints the two build times side by side with the peak
 // memory of each process.
 #include <sys/resource.h>
@@ -14,6 +15,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <optional>
@@ -113,10 +115,11 @@ BENCHMARK(BM_Build)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime(
 
 // The programs' model rules (the recommended presets), which the loop's builds use; `keep` replaces
 // the preset's keep_agreement (--keep).
-dpa::Abstraction chain_abstraction(int threads, double keep) {
+dpa::Abstraction chain_abstraction(int threads, double keep, double reuse) {
   auto config = dpa::AbstractionConfig::recommended();
   config.threads = threads;
   config.precondition.keep_agreement = keep;
+  config.precondition.reuse_growth = reuse;
   return dpa::Abstraction(config, dpa::learn::PreconditionSvm(dpa::learn::PreconditionSvmConfig::recommended()));
 }
 
@@ -167,7 +170,7 @@ struct ChainResult {
   bool ok = false;
 };
 ChainResult run_chain(const dpa::csv::Dataset& data, const std::vector<Prefix>& cycles, bool incremental, int threads,
-                      double keep) {
+                      double keep, double reuse) {
   int fd[2];
   if (pipe(fd) != 0) throw dpa::Error("bench_abstraction --chain: pipe failed");
   std::fflush(stdout);
@@ -178,7 +181,7 @@ ChainResult run_chain(const dpa::csv::Dataset& data, const std::vector<Prefix>& 
     FILE* out = fdopen(fd[1], "w");
     int code = 0;
     try {
-      const auto abstraction = chain_abstraction(threads, keep);
+      const auto abstraction = chain_abstraction(threads, keep, reuse);
       std::optional<dpa::Abstraction::Model> previous;
       for (std::size_t c = 0; c < cycles.size(); ++c) {
         const auto d = prefix_of(data, cycles[c]);
@@ -213,13 +216,13 @@ ChainResult run_chain(const dpa::csv::Dataset& data, const std::vector<Prefix>& 
   return result;
 }
 
-int chain_main(const std::filesystem::path& dir, int threads, double keep) {
+int chain_main(const std::filesystem::path& dir, int threads, double keep, double reuse) {
   const auto data = dpa::csv::read_dataset(dir / "transitions.csv", dir / "initiation.csv");
   const auto cycles = read_cycles(dir / "cycles.csv");
-  fmt::print("chain of {} builds on {} ({} threads, keep {}): from scratch, then incremental\n", cycles.size(),
-             dir.string(), threads, keep);
-  const auto scratch = run_chain(data, cycles, false, threads, keep);
-  const auto incremental = run_chain(data, cycles, true, threads, keep);
+  fmt::print("chain of {} builds on {} ({} threads, keep {}, reuse {}): from scratch, then incremental\n", cycles.size(),
+             dir.string(), threads, keep, reuse);
+  const auto scratch = run_chain(data, cycles, false, threads, keep, reuse);
+  const auto incremental = run_chain(data, cycles, true, threads, keep, reuse);
   // Per incremental build also where its time went: the refitted and the searched preconditions (their
   // tasks' seconds, summed over threads), and the operators and partitions (wall seconds).
   fmt::print("{:>5} {:>12} {:>11} | {:>9} {:>11} | {:>9} {:>6} {:>6} {:>11} | {:>7} {:>8} {:>9} {:>10}\n", "cycle",
@@ -254,14 +257,29 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "bench_abstraction: --chain needs a folder\n");
         return 2;
       }
-      int threads = 2;
-      double keep = dpa::AbstractionConfig::recommended().precondition.keep_agreement;  // the programs' default
-      for (int j = 1; j + 1 < argc; ++j) {
-        if (std::strcmp(argv[j], "--threads") == 0) threads = std::atoi(argv[j + 1]);
-        if (std::strcmp(argv[j], "--keep") == 0) keep = std::atof(argv[j + 1]);
+      // The programs' defaults; each value must parse whole and lie in its range.
+      const auto& recommended = dpa::AbstractionConfig::recommended().precondition;
+      double threads = 2, keep = recommended.keep_agreement, reuse = recommended.reuse_growth;
+      auto number = [&](int j, const char* name, double lo, double hi, double& out) {
+        if (std::strcmp(argv[j], name) != 0) return true;
+        char* end = nullptr;
+        out = std::strtod(argv[j + 1], &end);
+        if (end == argv[j + 1] || *end != '\0' || !(out >= lo && out <= hi)) {
+          std::fprintf(stderr, "bench_abstraction: %s %s: expected a number in [%g, %g]\n", name, argv[j + 1], lo, hi);
+          return false;
+        }
+        return true;
+      };
+      for (int j = 1; j + 1 < argc; ++j)
+        if (!number(j, "--threads", 1, 256, threads) || !number(j, "--keep", 0, 1, keep) ||
+            !number(j, "--reuse", 0, 1e9, reuse))
+          return 2;
+      if (threads != static_cast<double>(static_cast<int>(threads))) {
+        std::fprintf(stderr, "bench_abstraction: --threads %g: expected a whole number\n", threads);
+        return 2;
       }
       try {
-        return chain_main(argv[k + 1], threads, keep);
+        return chain_main(argv[k + 1], static_cast<int>(threads), keep, reuse);
       } catch (const std::exception& e) {
         std::fprintf(stderr, "bench_abstraction: %s\n", e.what());
         return 1;
