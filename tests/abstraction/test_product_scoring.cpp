@@ -120,6 +120,36 @@ TEST_CASE("product scoring: combinations score as their assembled points", "[abs
           1e-9);
 }
 
+TEST_CASE("product scoring: more groups than one matrix product takes", "[abstraction][grounding]") {
+  // 17 symbols on each of three factors: 289 groups of the other two slots per pivot value.
+  World w = make_world(13);
+  w.vocabulary = Vocabulary<Kde>();
+  dpa::Rng rng(17);
+  std::uniform_real_distribution<double> u(0, 1);
+  const dpa::abstraction::SymbolConfig config;
+  for (int f = 0; f < 3; ++f)
+    for (int k = 0; k < 17; ++k) {
+      const auto& vars = w.factors[static_cast<std::size_t>(f)];
+      Points at(static_cast<Index>(vars.size()), 1);
+      for (Index r = 0; r < at.rows(); ++r) at(r, 0) = (k + u(rng)) / 17.0;
+      w.vocabulary.add(Symbol<Kde>(f, vars, Kde::from_points(at, 0.002), rng, 20), config);
+    }
+  std::vector<std::vector<int>> assignments;
+  for (int a : w.vocabulary.on_factor(0))
+    for (int b : w.vocabulary.on_factor(1))
+      for (int c : w.vocabulary.on_factor(2)) assignments.push_back({a, b, c});
+  REQUIRE(assignments.size() == 17u * 17u * 17u);
+  const Index n = 20;
+  const auto p = dpa::abstraction::product_probabilities(w.svm, assignments, slots(w, {0, 1, 2}), w.vocabulary, w.context, n);
+  REQUIRE(p.has_value());
+  double worst = 0;
+  for (std::size_t a = 0; a < assignments.size(); a += 7)
+    worst = std::max(worst, (p->row(static_cast<Index>(a)).transpose() - w.svm.probabilities(assemble(w, assignments[a], n)))
+                                .cwiseAbs()
+                                .maxCoeff());
+  CHECK(worst < 1e-9);
+}
+
 TEST_CASE("product scoring: declines where it does not apply", "[abstraction][grounding]") {
   const World w = make_world(11);
   const auto on = [&](int f) { return w.vocabulary.on_factor(f); };

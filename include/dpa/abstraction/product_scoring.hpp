@@ -77,6 +77,8 @@ std::optional<Eigen::MatrixXd> product_probabilities(const Classifier& classifie
     group[a] = it->second;
     at[a] = position(pivot, assignments[a][pivot]);
   }
+  std::vector<std::vector<std::size_t>> members(keys.size());  // the assignments of each group
+  for (std::size_t a = 0; a < A; ++a) members[group[a]].push_back(a);
   const std::size_t G = keys.size(), V = values[pivot].size();
   if (G * V > 4 * A + 64) return std::nullopt;
   // The variables no slot covers come from the context.
@@ -125,27 +127,34 @@ std::optional<Eigen::MatrixXd> product_probabilities(const Classifier& classifie
     }
     Eigen::MatrixXd outside;
     if (!rest.empty()) outside = classifier.group_terms(rest, context_rows(rest)), check_terms(outside, m);
-    Eigen::MatrixXd prefix(T, static_cast<Index>(G)), pivots(T, static_cast<Index>(V));
+    // The groups in blocks of at most `span` columns, so that the prefix matrix stays small however
+    // many groups there are (terms x span doubles).
+    constexpr std::size_t span = 256;
+    Eigen::MatrixXd prefix(T, static_cast<Index>(std::min(G, span))), pivots(T, static_cast<Index>(V));
     for (Index b = 0; b < m; ++b) {
       for (std::size_t v = 0; v < V; ++v) {
         const auto& t = blocks[pivot][v];
         if (t.rows() == 0) pivots.col(static_cast<Index>(v)).setOnes();
         else pivots.col(static_cast<Index>(v)) = t.col(b);
       }
-      for (std::size_t g = 0; g < G; ++g) {
-        auto col = prefix.col(static_cast<Index>(g));
-        col = w;
-        if (outside.rows() != 0) col.array() *= outside.col(b).array();
-        for (std::size_t k = 0; k < F; ++k) {
-          if (k == pivot) continue;
-          const auto& t = blocks[k][position(k, keys[g][k])];
-          if (t.rows() != 0) col.array() *= t.col(b).array();
+      for (std::size_t g0 = 0; g0 < G; g0 += span) {
+        const std::size_t g1 = std::min(G, g0 + span);
+        for (std::size_t g = g0; g < g1; ++g) {
+          auto col = prefix.col(static_cast<Index>(g - g0));
+          col = w;
+          if (outside.rows() != 0) col.array() *= outside.col(b).array();
+          for (std::size_t k = 0; k < F; ++k) {
+            if (k == pivot) continue;
+            const auto& t = blocks[k][position(k, keys[g][k])];
+            if (t.rows() != 0) col.array() *= t.col(b).array();
+          }
         }
+        const Eigen::MatrixXd sums = prefix.leftCols(static_cast<Index>(g1 - g0)).transpose() * pivots;  // groups x V
+        for (std::size_t g = g0; g < g1; ++g)
+          for (std::size_t a : members[g])
+            out(static_cast<Index>(a), i0 + b) =
+                classifier.probability_of_sum(sums(static_cast<Index>(g - g0), static_cast<Index>(at[a])));
       }
-      const Eigen::MatrixXd sums = prefix.transpose() * pivots;  // G x V
-      for (std::size_t a = 0; a < A; ++a)
-        out(static_cast<Index>(a), i0 + b) =
-            classifier.probability_of_sum(sums(static_cast<Index>(group[a]), static_cast<Index>(at[a])));
     }
   }
   return out;
