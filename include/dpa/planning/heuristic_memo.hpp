@@ -2,13 +2,15 @@
 // task's actions and goal only, never on where a search started, so the replanning executor, which
 // searches the same task again from every state it reaches, can take most of its estimates from the
 // searches before instead of exploring the relaxation again (the exploration is nearly all of a
-// search's time on a learned model of thousands of actions).
+// search's time on a learned model of thousands of actions). StateIndex, the table of states under
+// both, is the search's state store too.
 #pragma once
 
 #include <algorithm>
 #include <bit>
 #include <cstdint>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "dpa/core/random.hpp"
@@ -41,78 +43,107 @@ inline std::uint64_t task_fingerprint(const Task& task, std::uint64_t salt) {
   return h;
 }
 
-// State -> value, in one flat pool behind an open-addressing table; cleared when it reaches `cap`
-// states, so its memory stays bounded.
-class HeuristicMemo {
+// States of `words` words in one flat pool, numbered in insertion order and found through an
+// open-addressing table (the search's state store and the memo below).
+class StateIndex {
 public:
-  explicit HeuristicMemo(std::size_t cap = std::size_t{1} << 20) : cap_(cap) {}
+  static constexpr std::uint32_t none = 0xffffffffU;
+  explicit StateIndex(std::size_t words = 0) : words_(words), table_(1024, none) {}
 
-  // Forgets everything unless the values are for `key` already (states of `words` words).
-  void use_for(std::uint64_t key, std::size_t words) {
-    if (valid_ && key == key_ && words == words_) return;
-    valid_ = true, key_ = key, words_ = words;
-    clear();
-  }
-  std::optional<double> find(const Word* s) const {
-    if (table_.empty()) return std::nullopt;
+  std::size_t words() const { return words_; }
+  std::size_t size() const { return count_; }
+  const Word* state(std::uint32_t id) const { return &pool_[static_cast<std::size_t>(id) * words_]; }
+
+  std::uint32_t find(const Word* s) const {
     const std::size_t mask = table_.size() - 1;
     for (std::size_t slot = hash(s) & mask;; slot = (slot + 1) & mask) {
       const std::uint32_t id = table_[slot];
-      if (id == none) return std::nullopt;
-      if (same(s, id)) return values_[id];
+      if (id == none || same(s, id)) return id;
     }
   }
-  void insert(const Word* s, double value) {
-    if (values_.size() >= cap_) clear();
-    if ((values_.size() + 1) * 2 > table_.size()) grow();
+  // The state's id, and whether it was new (then it has the next id).
+  std::pair<std::uint32_t, bool> find_or_insert(const Word* s) {
+    if ((count_ + 1) * 2 > table_.size()) grow();
     const std::size_t mask = table_.size() - 1;
-    std::size_t slot = hash(s) & mask;
-    while (table_[slot] != none) {
-      if (same(s, table_[slot])) return;
-      slot = (slot + 1) & mask;
+    for (std::size_t slot = hash(s) & mask;; slot = (slot + 1) & mask) {
+      std::uint32_t id = table_[slot];
+      if (id == none) {
+        id = static_cast<std::uint32_t>(count_++);
+        table_[slot] = id;
+        pool_.insert(pool_.end(), s, s + words_);
+        return {id, true};
+      }
+      if (same(s, id)) return {id, false};
     }
-    table_[slot] = static_cast<std::uint32_t>(values_.size());
-    pool_.insert(pool_.end(), s, s + words_);
-    values_.push_back(value);
   }
-  std::size_t size() const { return values_.size(); }
+  // Empty, for states of `words` words.
+  void clear(std::size_t words) {
+    words_ = words, count_ = 0;
+    pool_.clear();
+    table_.assign(1024, none);
+  }
 
 private:
-  static constexpr std::uint32_t none = 0xffffffffU;
   std::uint64_t hash(const Word* s) const {
     std::uint64_t h = 0;
     for (std::size_t w = 0; w < words_; ++w) h = splitmix64(h ^ s[w]);
     return h;
   }
   bool same(const Word* s, std::uint32_t id) const {
-    const Word* t = &pool_[static_cast<std::size_t>(id) * words_];
+    const Word* t = state(id);
     for (std::size_t w = 0; w < words_; ++w)
       if (s[w] != t[w]) return false;
     return true;
   }
-  void clear() {
-    pool_.clear();
-    values_.clear();
-    table_.assign(1024, none);
-  }
   void grow() {
-    std::vector<std::uint32_t> bigger(std::max<std::size_t>(table_.size() * 2, 1024), none);
+    std::vector<std::uint32_t> bigger(table_.size() * 2, none);
     const std::size_t mask = bigger.size() - 1;
-    for (std::uint32_t id = 0; id < values_.size(); ++id) {
-      std::size_t slot = hash(&pool_[static_cast<std::size_t>(id) * words_]) & mask;
+    for (std::uint32_t id = 0; id < count_; ++id) {
+      std::size_t slot = hash(state(id)) & mask;
       while (bigger[slot] != none) slot = (slot + 1) & mask;
       bigger[slot] = id;
     }
     table_.swap(bigger);
   }
 
+  std::size_t words_;
+  std::size_t count_ = 0;
+  std::vector<Word> pool_;
+  std::vector<std::uint32_t> table_;
+};
+
+// State -> heuristic value for one task; cleared when it reaches `cap` states, so that its memory
+// stays bounded.
+class HeuristicMemo {
+public:
+  explicit HeuristicMemo(std::size_t cap = std::size_t{1} << 20) : cap_(cap) {}
+
+  // Forgets everything unless the values are for `key` already (states of `words` words).
+  void use_for(std::uint64_t key, std::size_t words) {
+    if (valid_ && key == key_ && words == states_.words()) return;
+    valid_ = true, key_ = key;
+    states_.clear(words);
+    values_.clear();
+  }
+  std::optional<double> find(const Word* s) const {
+    if (!valid_) return std::nullopt;
+    const std::uint32_t id = states_.find(s);
+    if (id == StateIndex::none) return std::nullopt;
+    return values_[id];
+  }
+  void insert(const Word* s, double value) {
+    if (!valid_) return;
+    if (values_.size() >= cap_) states_.clear(states_.words()), values_.clear();
+    if (states_.find_or_insert(s).second) values_.push_back(value);
+  }
+  std::size_t size() const { return values_.size(); }
+
+private:
   std::size_t cap_;
   bool valid_ = false;
   std::uint64_t key_ = 0;
-  std::size_t words_ = 0;
-  std::vector<Word> pool_;
+  StateIndex states_;
   std::vector<double> values_;
-  std::vector<std::uint32_t> table_;
 };
 
 }  // namespace dpa::planning

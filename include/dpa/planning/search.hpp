@@ -248,47 +248,18 @@ private:
   };
   using OpenList = std::priority_queue<OpenEntry>;
 
-  // States in one flat pool, found through an open-addressing table of node ids.
+  // The searched states (heuristic_memo.hpp's StateIndex) and their nodes, by the same ids.
   struct Store {
-    explicit Store(std::size_t words) : words(words), table(1024, none) {}
-    std::size_t words;
-    std::vector<Word> pool;
+    explicit Store(std::size_t words) : index(words) {}
+    StateIndex index;
     std::vector<Node> nodes;
-    std::vector<std::uint32_t> table;
 
-    const Word* state(std::uint32_t id) const { return &pool[static_cast<std::size_t>(id) * words]; }
-
-    std::uint64_t hash(const Word* s) const {
-      std::uint64_t h = 0;
-      for (std::size_t w = 0; w < words; ++w) h = splitmix64(h ^ s[w]);
-      return h;
-    }
+    const Word* state(std::uint32_t id) const { return index.state(id); }
     std::uint32_t insert(const Word* s) { return find_or_insert(s).first; }
-
     std::pair<std::uint32_t, bool> find_or_insert(const Word* s) {
-      if ((nodes.size() + 1) * 2 > table.size()) grow();
-      std::size_t mask = table.size() - 1;
-      for (std::size_t slot = hash(s) & mask;; slot = (slot + 1) & mask) {
-        std::uint32_t id = table[slot];
-        if (id == none) {
-          id = static_cast<std::uint32_t>(nodes.size());
-          table[slot] = id;
-          pool.insert(pool.end(), s, s + words);
-          nodes.push_back(Node{infinite_cost, 0, none, 0, false});
-          return {id, true};
-        }
-        if (std::equal(s, s + words, state(id))) return {id, false};
-      }
-    }
-    void grow() {
-      std::vector<std::uint32_t> bigger(table.size() * 2, none);
-      std::size_t mask = bigger.size() - 1;
-      for (std::uint32_t id = 0; id < nodes.size(); ++id) {
-        std::size_t slot = hash(state(id)) & mask;
-        while (bigger[slot] != none) slot = (slot + 1) & mask;
-        bigger[slot] = id;
-      }
-      table.swap(bigger);
+      const auto found = index.find_or_insert(s);
+      if (found.second) nodes.push_back(Node{infinite_cost, 0, none, 0, false});
+      return found;
     }
   };
 
