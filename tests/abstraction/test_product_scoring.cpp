@@ -8,6 +8,7 @@
 #include <catch2/catch.hpp>
 
 #include <dpa/learn/kde.hpp>
+#include <dpa/learn/precondition_svm.hpp>
 #include <dpa/learn/svm.hpp>
 
 // The file's own namespace: the layer's test files compile as one translation unit.
@@ -148,6 +149,23 @@ TEST_CASE("product scoring: more groups than one matrix product takes", "[abstra
                                 .cwiseAbs()
                                 .maxCoeff());
   CHECK(worst < 1e-9);
+}
+
+TEST_CASE("product scoring: the built-in classifiers are separable", "[abstraction][grounding]") {
+  STATIC_REQUIRE(dpa::ClassifierSeparable<RbfSvm>);
+  STATIC_REQUIRE(dpa::ClassifierSeparable<dpa::learn::PreconditionSvm>);
+  // A classifier with only the required queries is scored on assembled points.
+  struct Plain {
+    void fit(const Points&, const dpa::Labels&, dpa::Rng&) {}
+    double probability(const dpa::State&) const { return 0.5; }
+    Eigen::VectorXd probabilities(const Points& X) const { return Eigen::VectorXd::Constant(X.cols(), 0.5); }
+  };
+  STATIC_REQUIRE_FALSE(dpa::ClassifierSeparable<Plain>);
+  const World w = make_world(3);
+  const Plain plain;
+  const dpa::abstraction::ClassifierScorer<Plain> scorer{plain};
+  const std::vector<std::vector<int>> one{{w.vocabulary.on_factor(0)[0]}};
+  CHECK_FALSE(scorer.combinations(one, slots(w, {0}), w.vocabulary, w.context, 10));
 }
 
 TEST_CASE("product scoring: declines where it does not apply", "[abstraction][grounding]") {
