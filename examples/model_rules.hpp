@@ -87,7 +87,8 @@ class RuleOptions {
     flag("--joint-support", rules.joint_support, ref.joint_support,
          "with --require-support, a precondition (or goal) must hold as a whole in one of those states");
     flag("--mutual-symbols", rules.mutual_symbols, ref.mutual_symbols,
-         "two candidate symbols are one when each holds on half the other's samples (off: the reference's "
+         "two candidate symbols are one when each holds on half the other's samples, fitted on the rows of both "
+         "(off: the reference's "
          "means within 0.1 and ranges meeting)");
     flag("--observed-grounding", rules.observed_grounding, ref.observed_grounding,
          "an action takes its probabilities and outcomes from the recorded data where they saw its precondition "

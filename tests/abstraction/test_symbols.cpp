@@ -6,6 +6,8 @@
 #include <dpa/abstraction/operators.hpp>
 #include <dpa/abstraction/symbols.hpp>
 
+#include <algorithm>
+
 #include <catch2/catch.hpp>
 
 #include <dpa/learn/kde.hpp>
@@ -114,6 +116,52 @@ TEST_CASE("symbols: under mutual coverage a narrow symbol does not swallow a wid
   // Two places side by side (each holds on none of the other's samples) stay two symbols.
   CHECK(kept.add(symbol(0, {0}, {0.645}, 3, 0.002).with_support(5), mutual) == 1);
   CHECK(kept.size() == 2);
+}
+
+TEST_CASE("symbols: a symbol several candidates were found to be holds on the rows of all of them once refitted on their union",
+          "[abstraction][symbols]") {
+  // One ladder's landings (300 rows at 0.3095-0.3125) and another's (40 rows, 15 of them lower, at
+  // 0.301-0.305, the rest among the first's): each fit holds on at least half of the other's
+  // samples, so they are one symbol, and the better-supported fit stands for both.
+  Points many(1, 300), few(1, 40), low(1, 15);
+  for (dpa::Index c = 0; c < many.cols(); ++c) many(0, c) = 0.3095 + 0.003 * static_cast<double>(c) / 299.0;
+  for (dpa::Index c = 0; c < low.cols(); ++c) low(0, c) = 0.301 + 0.004 * static_cast<double>(c) / 14.0;
+  for (dpa::Index c = 0, l = 0, h = 0; c < few.cols(); ++c)  // in time order: three low landings in every eight
+    few(0, c) = c % 8 < 3 ? low(0, l++) : 0.3095 + 0.003 * static_cast<double>(h++) / 24.0;
+  const dpa::learn::GaussianKdeConfig cv{};  // cross-validated bandwidth, the library's default
+  auto fitted = [&](const Points& X, std::uint64_t seed, dpa::Index support) {
+    dpa::Rng rng(seed);
+    Kde d(cv);
+    d.fit(X, rng);
+    return Symbol<Kde>(0, {0}, std::move(d), rng, 100).with_support(support);
+  };
+  SymbolConfig mutual;
+  mutual.identity = dpa::abstraction::SymbolIdentity::mutual_coverage;
+  Vocabulary<Kde> v;
+  REQUIRE(v.add(fitted(many, 1, 300), mutual) == 0);
+  REQUIRE(v.add(fitted(few, 2, 40), mutual) == 0);
+  REQUIRE(v.size() == 1);
+  auto held = [&](const Points& X) {
+    const auto in = v[0].holds_in(X);
+    return static_cast<dpa::Index>(std::count(in.begin(), in.end(), char{1}));
+  };
+  CHECK(held(low) == 0);  // the lower landings lie outside the symbol that stands for them
+  CHECK(held(many) == 300);
+
+  dpa::abstraction::refit_on_union(v, 0, {many, few}, Kde(cv), mutual, 7);
+  CHECK(held(low) == 15);
+  CHECK(held(many) == 300);
+  CHECK(v[0].support() == 340);
+  CHECK(v[0].id() == 0);
+  CHECK(v.size() == 1);
+  // The same seed gives the same symbol; a part over the wrong variables is an error that says so.
+  Vocabulary<Kde> again;
+  again.add(fitted(many, 1, 300), mutual);
+  dpa::abstraction::refit_on_union(again, 0, {many, few}, Kde(cv), mutual, 7);
+  CHECK(again[0].samples() == v[0].samples());
+  CHECK_THROWS_WITH(dpa::abstraction::refit_on_union(v, 0, {Points(2, 3)}, Kde(cv), mutual, 7),
+                    Catch::Contains("part 0 of symbol 0 has 2 variables, its factor 1"));
+  CHECK_THROWS_WITH(dpa::abstraction::refit_on_union(v, 3, {many}, Kde(cv), mutual, 7), Catch::Contains("no symbol 3"));
 }
 
 TEST_CASE("grounding: pruning, full product and beam find the same accepted conjunction", "[abstraction][grounding]") {

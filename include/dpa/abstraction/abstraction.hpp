@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <numeric>
 #include <optional>
 #include <span>
 #include <string>
@@ -68,9 +69,9 @@ struct AbstractionConfig {
   // The rules the programs use, which predict the world better and rebuild faster (the evidence is
   // in examples/results/README.md): a precondition symbol must hold in one of its partition's own
   // states, an action takes its outcomes from the rows where its precondition was seen, symbols are
-  // one when each holds on half the other's samples, and a changed partition keeps its previous
-  // precondition where that labels the new data right, or reuses its settings while its data grew
-  // by at most a quarter, and a precondition reads whole factors. Use it with
+  // one when each holds on half the other's samples (fitted on the rows of all), and a changed
+  // partition keeps its previous precondition where that labels the new data right, or reuses its
+  // settings while its data grew by at most a quarter, and a precondition reads whole factors. Use it with
   // learn::PreconditionSvmConfig::recommended().
   static AbstractionConfig recommended() {
     AbstractionConfig c;
@@ -559,6 +560,7 @@ public:
       for (std::size_t k = 0; k < m.partitions_.size(); ++k)
         for (const auto& e : m.effects_[k])
           m.add_lists_[k].push_back(add_effect_symbols(m.vocabulary_, m.factors_, e, config_.symbols, streams));
+      if (config_.symbols.identity == SymbolIdentity::mutual_coverage) fit_symbols_on_union(m, transitions, seed);
       if (config_.symbols.interchangeable_tolerance > 0) merge_interchangeable(m, transitions, initiation, goal_classifier, seed);
       report.seconds.symbols = w.seconds();
       if (config_.progress) config_.progress("symbols", report.seconds.symbols);
@@ -626,6 +628,35 @@ private:
     }
   }
 
+  // A symbol's rows, one part per source: the reset states if it is a start symbol, and the end
+  // states of every outcome that asserts it, on its factor's variables.
+  static std::vector<Points> symbol_data(const Model& m, const TransitionData& transitions, int s) {
+    const auto& vars = m.vocabulary_[static_cast<std::size_t>(s)].variables();
+    std::vector<Points> parts;
+    if (std::find(m.start_symbols_.begin(), m.start_symbols_.end(), s) != m.start_symbols_.end()) {
+      const Points initial(transitions.initial_states());
+      std::vector<Index> cols(static_cast<std::size_t>(initial.cols()));
+      for (std::size_t c = 0; c < cols.size(); ++c) cols[c] = static_cast<Index>(c);
+      parts.push_back(gather(initial, cols, vars));
+    }
+    for (std::size_t k = 0; k < m.partitions_.size(); ++k)
+      for (std::size_t j = 0; j < m.add_lists_[k].size(); ++j) {
+        const auto& add = m.add_lists_[k][j];
+        if (std::find(add.begin(), add.end(), s) != add.end())
+          parts.push_back(gather(transitions.next_states(), m.partitions_[k].outcomes[j].rows, vars));
+      }
+    return parts;
+  }
+
+  // SymbolIdentity::mutual_coverage: a symbol that several candidates were found to be is refitted
+  // on the union of their rows (refit_on_union); ids and add lists stay.
+  void fit_symbols_on_union(Model& m, const TransitionData& transitions, std::uint64_t seed) const {
+    for (std::size_t s = 0; s < m.vocabulary_.size(); ++s) {
+      const auto parts = symbol_data(m, transitions, static_cast<int>(s));
+      if (parts.size() > 1) refit_on_union(m.vocabulary_, static_cast<int>(s), parts, density_, config_.symbols, seed);
+    }
+  }
+
   // SymbolConfig::interchangeable_tolerance (interchangeable.hpp): symbols of a factor that neither
   // the initiation data nor a precondition or the goal classifier tells apart become one, fitted on
   // the rows of both; the add lists and start symbols follow the new ids.
@@ -649,24 +680,8 @@ private:
     const auto groups = interchangeable_groups(m.vocabulary_, m.factors_, std::span<const SymbolJudge<Classifier>>(judges),
                                                config_.symbols.interchangeable_tolerance, &data);
     if (groups.size() == m.vocabulary_.size()) return;
-    // An old symbol's rows: the reset states if it is a start symbol, and the end states of every
-    // outcome that asserts it, on its factor's variables.
     auto data_of = [&](int s) {
-      const auto& vars = m.vocabulary_[static_cast<std::size_t>(s)].variables();
-      std::vector<Points> parts;
-      if (std::find(m.start_symbols_.begin(), m.start_symbols_.end(), s) != m.start_symbols_.end()) {
-        const Points initial(transitions.initial_states());
-        std::vector<Index> cols(static_cast<std::size_t>(initial.cols()));
-        for (std::size_t c = 0; c < cols.size(); ++c) cols[c] = static_cast<Index>(c);
-        parts.push_back(gather(initial, cols, vars));
-      }
-      for (std::size_t k = 0; k < m.partitions_.size(); ++k)
-        for (std::size_t j = 0; j < m.add_lists_[k].size(); ++j) {
-          const auto& add = m.add_lists_[k][j];
-          if (std::find(add.begin(), add.end(), s) != add.end())
-            parts.push_back(gather(transitions.next_states(), m.partitions_[k].outcomes[j].rows, vars));
-        }
-      return side_by_side(parts, static_cast<Index>(vars.size()));
+      return side_by_side(symbol_data(m, transitions, s), static_cast<Index>(m.vocabulary_[static_cast<std::size_t>(s)].variables().size()));
     };
     auto [vocabulary, new_id] = merge_symbol_groups(m.vocabulary_, groups, std::function<Points(int)>(data_of), density_,
                                                     config_.symbols, seed);

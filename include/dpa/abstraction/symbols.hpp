@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <numeric>
 #include <span>
 #include <vector>
 
@@ -27,9 +28,10 @@ enum class SymbolIdentity {
   // The reference's test with per-dimension mean vectors: means within mean_gap and sample ranges
   // meeting in every variable; the symbol added first stands for both.
   mean_and_range,
-  // Each holds on at least `coverage` of the other's samples; the one fitted from more rows stands
-  // for both. Scale-free, and symmetric: near-copies of one place merge, two places side by side do
-  // not. Under mean_and_range, with a mean gap wider than the symbols themselves, a narrow first
+  // Each holds on at least `coverage` of the other's samples; they are one symbol, refitted on the
+  // union of the rows of every candidate found to be it (Abstraction::build), so that no outcome it
+  // stands for lands outside it. Scale-free, and symmetric: near-copies of one place merge, two
+  // places side by side do not. Under mean_and_range, with a mean gap wider than the symbols themselves, a narrow first
   // symbol swallows every later candidate whose range it meets, and no symbol then holds where the
   // candidate reached beyond it, so no action can start there.
   mutual_coverage,
@@ -158,7 +160,8 @@ private:
 
 // The symbols in id order. Adding returns the id of the first existing symbol the candidate equals
 // (under mutual_coverage the candidate's density replaces that symbol's when it was fitted from more
-// rows; the id stays), else appends it. Candidates must be added in canonical order.
+// rows, so that later candidates are compared with the better supported one; the id stays), else
+// appends it. Candidates must be added in canonical order.
 template <typename Density>
   requires DensityEstimator<Density>
 class Vocabulary {
@@ -177,6 +180,17 @@ public:
     candidate.start_ = start;
     symbols_.push_back(std::move(candidate));
     return symbols_.back().id_;
+  }
+
+  // Symbol `id` becomes `replacement` (a density over the same factor), keeping its id and start flag.
+  void replace(int id, Symbol<Density> replacement) {
+    if (id < 0 || static_cast<std::size_t>(id) >= symbols_.size()) fail("Vocabulary::replace: no symbol {} (of {})", id, symbols_.size());
+    auto& s = symbols_[static_cast<std::size_t>(id)];
+    if (replacement.factor_ != s.factor_ || replacement.variables_ != s.variables_)
+      fail("Vocabulary::replace: symbol {} is over factor {}, its replacement over factor {}", id, s.factor_, replacement.factor_);
+    replacement.id_ = id;
+    replacement.start_ = s.start_;
+    s = std::move(replacement);
   }
 
   // The given symbols as a vocabulary, ids in order; start[k] marks start symbols.
@@ -212,6 +226,34 @@ public:
 private:
   std::vector<Symbol<Density>> symbols_;
 };
+
+// Symbol `id` refitted on the union of `parts` (its factor's variables x rows each), in an order
+// shuffled with the seed so that no cross-validation fold of the density holds one part alone.
+template <typename Density>
+  requires DensityEstimator<Density>
+void refit_on_union(Vocabulary<Density>& vocabulary, int id, const std::vector<Points>& parts, const Density& prototype,
+                    const SymbolConfig& config, std::uint64_t seed) {
+  if (id < 0 || static_cast<std::size_t>(id) >= vocabulary.size()) fail("refit_on_union: no symbol {} (of {})", id, vocabulary.size());
+  const auto& old = vocabulary[static_cast<std::size_t>(id)];
+  const auto rows = static_cast<Index>(old.variables().size());
+  Index cols = 0;
+  for (std::size_t p = 0; p < parts.size(); ++p) {
+    if (parts[p].rows() != rows)
+      fail("refit_on_union: part {} of symbol {} has {} variables, its factor {}", p, id, parts[p].rows(), rows);
+    cols += parts[p].cols();
+  }
+  if (cols == 0) fail("refit_on_union: symbol {} was given no rows", id);
+  std::vector<Index> order(static_cast<std::size_t>(cols));
+  std::iota(order.begin(), order.end(), Index{0});
+  const auto u = static_cast<std::uint64_t>(id);
+  Rng shuffling = task_rng(seed, Stage::symbol_union, 3 * u), fit = task_rng(seed, Stage::symbol_union, 3 * u + 1),
+      draw = task_rng(seed, Stage::symbol_union, 3 * u + 2);
+  shuffle(order, shuffling);
+  const Points joined = side_by_side(parts, rows);
+  Density d = prototype;
+  d.fit(gather(joined, order), fit);
+  vocabulary.replace(id, Symbol<Density>(old.factor(), old.variables(), std::move(d), draw, config.samples).with_support(cols));
+}
 
 // Draws candidate k of the canonical order with its own stream, so that the samples (hence every
 // comparison) depend only on the seed and the candidate's position.
