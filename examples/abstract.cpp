@@ -4,7 +4,7 @@
 //   abstract transitions.csv initiation.csv --out DIR [--seed N] [--threads N]
 //            [--option-names a,b,...] [--domain-name NAME] [--svg DIR] [--svg-vars i,j]
 //            [--reference-rules] [--[no-]resolve-conflicts] [--[no-]require-support] [--joint-support]
-//            [--holdout-episodes N] [--split-gap G] [--[no-]mutual-symbols] [--[no-]observed-grounding] [--[no-]whole-factors]
+//            [--holdout-episodes N] [--split-gap G] [--[no-]split-next-options] [--[no-]mutual-symbols] [--[no-]observed-grounding] [--[no-]whole-factors]
 //            [--interchangeable-symbols T]
 //            [--previous T.csv I.csv [--reuse-settings G]]
 // The model rules are treasure_game's (model_rules.hpp), so that a run's saved data rebuilds the

@@ -27,6 +27,7 @@ struct ModelRules {
   bool mutual_symbols = false;     // SymbolConfig::identity = mutual_coverage (off: mean_and_range)
   bool observed_grounding = false; // GroundingConfig::evidence_rows = 2 (off: 0)
   double split_gap = 0;            // PartitionConfig::split_gap (0 = off)
+  bool split_next_options = false; // PartitionConfig::split_next_options
   double reuse_settings = 0;       // PreconditionConfig::reuse_growth (0 = off: every build searches)
   bool reuse_sigmoid = false;      // PreconditionConfig::reuse_sigmoid
   double keep_agreement = 0;       // PreconditionConfig::keep_agreement (0 = off: refit every build)
@@ -41,6 +42,7 @@ struct ModelRules {
         mutual_symbols(c.symbols.identity == dpa::abstraction::SymbolIdentity::mutual_coverage),
         observed_grounding(c.grounding.evidence_rows > 0),
         split_gap(c.partition.split_gap),
+        split_next_options(c.partition.split_next_options),
         reuse_settings(c.precondition.reuse_growth),
         reuse_sigmoid(c.precondition.reuse_sigmoid),
         keep_agreement(c.precondition.keep_agreement),
@@ -61,6 +63,7 @@ struct ModelRules {
         mutual_symbols ? dpa::abstraction::SymbolIdentity::mutual_coverage : dpa::abstraction::SymbolIdentity::mean_and_range;
     config.grounding.evidence_rows = observed_grounding ? dpa::AbstractionConfig::recommended().grounding.evidence_rows : 0;
     config.partition.split_gap = split_gap;
+    config.partition.split_next_options = split_next_options;
     config.precondition.reuse_growth = reuse_settings;
     config.precondition.reuse_sigmoid = reuse_sigmoid;
     config.precondition.keep_agreement = keep_agreement;
@@ -96,6 +99,9 @@ class RuleOptions {
     value("--split-gap", rules.split_gap, ref.split_gap,
           "cut an effect cluster where its start regions end more than this far apart (0 = off)")
         ->check(CLI::NonNegativeNumber);
+    flag("--split-next-options", rules.split_next_options, ref.split_next_options,
+         "cut an effect cluster where its rows end in states that afford different options and those ends do "
+         "not meet");
     value("--reuse-settings", rules.reuse_settings, ref.reuse_settings,
           "fit a precondition with the previous build's variables and (C, gamma) while its data grew by at most "
           "this fraction since they were searched (0 = off, search every build)")

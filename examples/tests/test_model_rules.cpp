@@ -46,6 +46,7 @@ TEST_CASE("model rules: the programs' defaults are the recommended rules", "[exa
   CHECK(p.rules.mutual_symbols);
   CHECK(p.rules.observed_grounding);
   CHECK(p.rules.whole_factors);
+  CHECK(p.rules.split_next_options);
   CHECK(p.rules.interchangeable == 0);  // measured, not made a default (examples/results/README.md)
   CHECK(p.narrow_goal);
   CHECK(p.goal_states == 5);
@@ -60,6 +61,7 @@ TEST_CASE("model rules: the programs' defaults are the recommended rules", "[exa
   CHECK(config.precondition.keep_agreement == 0.99);
   CHECK(config.symbols.identity == dpa::abstraction::SymbolIdentity::mutual_coverage);
   CHECK(config.grounding.evidence_rows == 2);
+  CHECK(config.partition.split_next_options);
   CHECK(config.symbols.interchangeable_tolerance == 0);
   const auto on = parse({"--interchangeable-symbols", "0.1"});
   CHECK(on.rules.interchangeable == 0.1);
@@ -76,6 +78,7 @@ TEST_CASE("model rules: --reference-rules turns off every rule not given, in any
   CHECK(ref.rules.keep_agreement == 0);
   CHECK_FALSE(ref.rules.mutual_symbols);
   CHECK_FALSE(ref.rules.observed_grounding);
+  CHECK_FALSE(ref.rules.split_next_options);
   CHECK(ref.rules.interchangeable == 0);
   CHECK_FALSE(ref.narrow_goal);
   CHECK(ref.goal_states == 0);

@@ -264,4 +264,56 @@ TEST_CASE("partition: split_gap cuts an effect chained across start regions that
   CHECK_THROWS_WITH(partition_option(td, 0, effects, starts, config), Catch::Contains("split_gap -0.1"));
 }
 
+TEST_CASE("partition: split_next_options keeps a stop on a ladder and one on the floor below apart",
+          "[abstraction][partition]") {
+  // A go_down from x = 0.30 stops on a ladder (y = 0.508-0.514, 4 of 19 runs: only up and down can
+  // start there) or on the floor below (y = 0.538-0.543: left, right and interact). Eps 0.03 chains
+  // the two into one effect; the options their ends afford tell them apart.
+  const std::vector<dpa::OptionId> ladder{0, 1}, floor{2, 3, 4};
+  dpa::TransitionData td(2);
+  for (int i = 0; i < 19; ++i) {
+    const bool on_ladder = i % 5 == 0;
+    const double y = on_ladder ? 0.508 + 0.002 * (i % 4) : 0.538 + 0.001 * (i % 6);
+    td.append(0, State{{0.30 + 0.001 * (i % 3), 0.31}}, State{{0.30 + 0.001 * (i % 3), y}}, -1, i, false, false,
+              on_ladder ? ladder : floor);
+  }
+  const auto effects = dpa::abstraction::default_effect_clusterer<dpa::learn::Dbscan>();
+  const auto starts = dpa::abstraction::start_set_clusterer(effects);
+  PartitionStats stats;
+  const auto chained = partition_option(td, 0, effects, starts, {}, &stats);
+  REQUIRE(chained.size() == 1);
+  CHECK(chained[0].outcomes.size() == 1);
+
+  dpa::abstraction::PartitionConfig config;
+  config.split_next_options = true;
+  PartitionStats cut_stats;
+  const auto cut = partition_option(td, 0, effects, starts, config, &cut_stats);
+  REQUIRE(cut.size() == 1);  // one start region ...
+  REQUIRE(cut[0].outcomes.size() == 2);  // ... with two outcomes
+  CHECK(cut_stats.effect_splits == 1);
+  for (std::size_t j = 0; j < 2; ++j) {
+    const auto& rows = cut[0].outcomes[j].rows;
+    const bool ladder_stop = td.next_state(rows[0])(1) < 0.52;
+    CHECK(rows.size() == (ladder_stop ? 4u : 15u));
+    for (Index r : rows) CHECK((td.next_state(r)(1) < 0.52) == ladder_stop);
+  }
+
+  // One landing place whose options vary with something else (a door: right cannot start while it
+  // is closed) stays one outcome: the two groups' ends meet.
+  dpa::TransitionData door(2);
+  const std::vector<dpa::OptionId> open{2, 3, 4}, closed{2, 4};
+  for (int i = 0; i < 20; ++i)
+    door.append(0, State{{0.30, 0.31}}, State{{0.30, 0.538 + 0.001 * (i % 6)}}, -1, i, false, false, i % 2 ? open : closed);
+  PartitionStats door_stats;
+  const auto same = partition_option(door, 0, effects, starts, config, &door_stats);
+  REQUIRE(same.size() == 1);
+  CHECK(same[0].outcomes.size() == 1);
+  CHECK(door_stats.effect_splits == 0);
+
+  // Data without next options: nothing to tell the stops apart by, so nothing is cut.
+  dpa::TransitionData bare(2);
+  for (Index r = 0; r < td.size(); ++r) bare.append(0, td.state(r), td.next_state(r), -1, r);
+  CHECK(partition_option(bare, 0, effects, starts, config)[0].outcomes.size() == 1);
+}
+
 }  // namespace test_partition

@@ -69,10 +69,10 @@ struct AbstractionConfig {
   // The rules the programs use, which predict the world better and rebuild faster (the evidence is
   // in examples/results/README.md): a precondition symbol must hold in one of its partition's own
   // states, an action takes its outcomes from the rows where its precondition was seen, symbols are
-  // one when each holds on half the other's samples (fitted on the rows of all), and a changed
-  // partition keeps its previous precondition where that labels the new data right, or reuses its
-  // settings while its data grew by at most a quarter, and a precondition reads whole factors. Use it with
-  // learn::PreconditionSvmConfig::recommended().
+  // one when each holds on half the other's samples (fitted on the rows of all), outcomes are apart
+  // where their ends afford different options, a changed partition keeps its previous precondition
+  // where that labels the new data right, or reuses its settings while its data grew by at most a
+  // quarter, and a precondition reads whole factors. Use it with learn::PreconditionSvmConfig::recommended().
   static AbstractionConfig recommended() {
     AbstractionConfig c;
     c.grounding.require_support = true;
@@ -82,6 +82,7 @@ struct AbstractionConfig {
     c.precondition.reuse_sigmoid = true;
     c.precondition.keep_agreement = 0.99;
     c.precondition.whole_factors = true;
+    c.partition.split_next_options = true;
     return c;
   }
 };

@@ -48,6 +48,12 @@ struct PartitionConfig {
   // place the one outcome's symbol covers them all (0 = off, the reference). 0.01 is about two moves
   // of the Treasure Game (2-4 px of 672). Off by default: the reference has no such rule.
   Scalar split_gap = 0;
+  // An effect cluster is cut where its rows end in states that afford different options (the data's
+  // next_options) and those groups' end ranges do not meet in some changed variable: a stop on a
+  // ladder and one on the floor below are then two outcomes however few pixels lie between them,
+  // while one landing place whose options vary with something else (a door) stays one outcome.
+  // Needs TransitionData::has_next_options(); off by default: the reference has no such rule.
+  bool split_next_options = false;
 };
 
 // One outcome of a partition: rows (ascending) that all changed exactly `mask`.
@@ -97,7 +103,7 @@ struct PartitionStats {
   Index noise_dropped = 0;       // ... of which were too far from every cluster (dropped, counted)
   Index tiny_pieces = 0;         // pieces below min_cluster_size or without a start-state cluster ...
   Index tiny_attached = 0;       // ... of which joined the nearest partition
-  Index effect_splits = 0;       // effect clusters cut by start region (split_gap)
+  Index effect_splits = 0;       // effect clusters cut by start region (split_gap) or next options
 
   template <typename Archive>
   void serialize(Archive& ar) {
@@ -284,6 +290,49 @@ std::vector<std::vector<Index>> split_by_start(const C& clusterer, const PointsV
   return pieces;
 }
 
+// PartitionConfig::split_next_options: cuts one effect cluster (`members`: columns of X, the masked
+// next states of `rows`) into groups of rows whose next states afford the same options, uniting
+// groups whose end ranges meet in every variable. Pieces ascending, in order of their first member.
+inline std::vector<std::vector<Index>> split_by_next_options(const TransitionData& data, const Points& X,
+                                                             const std::vector<Index>& rows,
+                                                             const std::vector<Index>& members) {
+  std::vector<std::vector<OptionId>> sets;  // distinct option sets, in order of first appearance
+  std::vector<int> set_of(members.size());
+  for (std::size_t j = 0; j < members.size(); ++j) {
+    const auto next = data.next_options(rows[static_cast<std::size_t>(members[j])]);
+    std::vector<OptionId> key(next.begin(), next.end());
+    std::sort(key.begin(), key.end());
+    auto at = std::find(sets.begin(), sets.end(), key);
+    set_of[j] = static_cast<int>(at - sets.begin());
+    if (at == sets.end()) sets.push_back(std::move(key));
+  }
+  const auto k = sets.size();
+  if (k <= 1) return {members};
+  std::vector<State> lo(k, State::Constant(X.rows(), std::numeric_limits<Scalar>::infinity()));
+  std::vector<State> hi(k, State::Constant(X.rows(), -std::numeric_limits<Scalar>::infinity()));
+  for (std::size_t j = 0; j < members.size(); ++j) {
+    const auto g = static_cast<std::size_t>(set_of[j]);
+    lo[g] = lo[g].cwiseMin(X.col(members[j]));
+    hi[g] = hi[g].cwiseMax(X.col(members[j]));
+  }
+  UnionFind uf(k);
+  for (std::size_t a = 0; a < k; ++a)
+    for (std::size_t b = a + 1; b < k; ++b)
+      if (!((lo[a] - hi[b]).array() > 0).any() && !((lo[b] - hi[a]).array() > 0).any())
+        uf.unite(static_cast<int>(a), static_cast<int>(b));
+  std::vector<int> piece_of_root(k, -1);
+  std::vector<std::vector<Index>> pieces;
+  for (std::size_t j = 0; j < members.size(); ++j) {
+    const auto root = static_cast<std::size_t>(uf.find(set_of[j]));
+    if (piece_of_root[root] < 0) {
+      piece_of_root[root] = static_cast<int>(pieces.size());
+      pieces.emplace_back();
+    }
+    pieces[static_cast<std::size_t>(piece_of_root[root])].push_back(members[j]);
+  }
+  return pieces;
+}
+
 inline Scalar min_distance(const PointsView& states, std::span<const Index> a, std::span<const Index> b) {
   Scalar best = std::numeric_limits<Scalar>::infinity();
   for (Index i : a)
@@ -386,6 +435,12 @@ std::vector<Partition> partition_option(const TransitionData& data, OptionId opt
       auto cut = config.split_gap > 0
                      ? detail::split_by_start(starts_clusterer, starts, X, rows, group, config.split_gap, option)
                      : std::vector<std::vector<Index>>{group};
+      if (config.split_next_options && data.has_next_options()) {
+        std::vector<std::vector<Index>> finer;
+        for (const auto& piece : cut)
+          for (auto& p : detail::split_by_next_options(data, X, rows, piece)) finer.push_back(std::move(p));
+        cut = std::move(finer);
+      }
       stats.effect_splits += static_cast<Index>(cut.size()) - 1;
       for (const auto& piece : cut) {
         clusters.emplace_back();
