@@ -4,7 +4,7 @@
 //   abstract transitions.csv initiation.csv --out DIR [--seed N] [--threads N]
 //            [--option-names a,b,...] [--domain-name NAME] [--svg DIR] [--svg-vars i,j]
 //            [--reference-rules] [--[no-]resolve-conflicts] [--[no-]require-support] [--joint-support]
-//            [--holdout-episodes N] [--split-gap G] [--[no-]split-next-options] [--[no-]mutual-symbols] [--[no-]observed-grounding] [--[no-]whole-factors]
+//            [--holdout-episodes N] [--[no-]split-next-options] [--[no-]mutual-symbols] [--[no-]observed-grounding] [--[no-]whole-factors]
 //            [--interchangeable-symbols T]
 //            [--previous T.csv I.csv [--reuse-settings G]]
 // The model rules are treasure_game's (model_rules.hpp), so that a run's saved data rebuilds the
@@ -231,7 +231,7 @@ int run(int argc, char** argv) {
                  "dropped); {} tiny pieces ({} attached)\n",
                  ps.empty_mask_rows, ps.noise_rows, ps.noise_attached, ps.noise_grouped, ps.noise_dropped, ps.tiny_pieces,
                  ps.tiny_attached);
-    if (ps.effect_splits) fmt::print("partitioning: {} effect clusters cut by the split gap\n", ps.effect_splits);
+    if (ps.effect_splits) fmt::print("partitioning: {} effect clusters cut where their ends afford different options\n", ps.effect_splits);
     if (!previous.empty())
       fmt::print("preconditions: {} of {} kept from the previous build, {} fitted with its settings, {} searched "
                  "(task seconds {:.2f}, {:.2f}, {:.2f})\n",

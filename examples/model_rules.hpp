@@ -26,7 +26,6 @@ struct ModelRules {
   bool joint_support = false;      // GroundingConfig::require_joint_support
   bool mutual_symbols = false;     // SymbolConfig::identity = mutual_coverage (off: mean_and_range)
   bool observed_grounding = false; // GroundingConfig::evidence_rows = 2 (off: 0)
-  double split_gap = 0;            // PartitionConfig::split_gap (0 = off)
   bool split_next_options = false; // PartitionConfig::split_next_options
   double reuse_settings = 0;       // PreconditionConfig::reuse_growth (0 = off: every build searches)
   bool reuse_sigmoid = false;      // PreconditionConfig::reuse_sigmoid
@@ -41,7 +40,6 @@ struct ModelRules {
         joint_support(c.grounding.require_joint_support),
         mutual_symbols(c.symbols.identity == dpa::abstraction::SymbolIdentity::mutual_coverage),
         observed_grounding(c.grounding.evidence_rows > 0),
-        split_gap(c.partition.split_gap),
         split_next_options(c.partition.split_next_options),
         reuse_settings(c.precondition.reuse_growth),
         reuse_sigmoid(c.precondition.reuse_sigmoid),
@@ -62,7 +60,6 @@ struct ModelRules {
     config.symbols.identity =
         mutual_symbols ? dpa::abstraction::SymbolIdentity::mutual_coverage : dpa::abstraction::SymbolIdentity::mean_and_range;
     config.grounding.evidence_rows = observed_grounding ? dpa::AbstractionConfig::recommended().grounding.evidence_rows : 0;
-    config.partition.split_gap = split_gap;
     config.partition.split_next_options = split_next_options;
     config.precondition.reuse_growth = reuse_settings;
     config.precondition.reuse_sigmoid = reuse_sigmoid;
@@ -96,9 +93,6 @@ class RuleOptions {
     flag("--observed-grounding", rules.observed_grounding, ref.observed_grounding,
          "an action takes its probabilities and outcomes from the recorded data where they saw its precondition "
          "(off: the classifier's score and the partition-wide frequencies)");
-    value("--split-gap", rules.split_gap, ref.split_gap,
-          "cut an effect cluster where its start regions end more than this far apart (0 = off)")
-        ->check(CLI::NonNegativeNumber);
     flag("--split-next-options", rules.split_next_options, ref.split_next_options,
          "cut an effect cluster where its rows end in states that afford different options and those ends do "
          "not meet");

@@ -42,7 +42,6 @@ TEST_CASE("model rules: the programs' defaults are the recommended rules", "[exa
   CHECK(p.rules.reuse_settings == 0.25);
   CHECK(p.rules.reuse_sigmoid);
   CHECK(p.rules.keep_agreement == 0.99);
-  CHECK(p.rules.split_gap == 0);
   CHECK(p.rules.mutual_symbols);
   CHECK(p.rules.observed_grounding);
   CHECK(p.rules.whole_factors);

@@ -227,43 +227,6 @@ TEST_CASE("partition: the default effect clusterer keeps stops less than a cell 
   CHECK(chained[0].outcomes.size() == 1);
 }
 
-TEST_CASE("partition: split_gap cuts an effect chained across start regions that stop at their own places",
-          "[abstraction][partition]") {
-  // A go_right on three floors: two stop at x = 0.619-0.624 and 0.626-0.631, the third at
-  // 0.644-0.649 (where the gold is). Eps 0.03 chains all of them into one effect.
-  dpa::TransitionData td(2);
-  const std::pair<double, double> floors[] = {{0.08, 0.626}, {0.31, 0.619}, {0.77, 0.644}};
-  for (int i = 0; i < 36; ++i) {
-    const auto [y, stop] = floors[i % 3];
-    td.append(0, State{{0.30 + 0.001 * (i % 4), y}}, State{{stop + 0.001 * (i % 6), y}}, -1);
-  }
-  const auto effects = dpa::abstraction::default_effect_clusterer<dpa::learn::Dbscan>();
-  const auto starts = dpa::abstraction::start_set_clusterer(effects);
-  PartitionStats stats;
-  const auto chained = partition_option(td, 0, effects, starts, {}, &stats);
-  REQUIRE(chained.size() == 1);
-  CHECK(chained[0].outcomes.size() == 1);
-  CHECK(stats.effect_splits == 0);
-
-  dpa::abstraction::PartitionConfig config;
-  config.split_gap = 0.01;
-  const auto cut = partition_option(td, 0, effects, starts, config, &stats);
-  REQUIRE(cut.size() == 2);
-  CHECK(stats.effect_splits == 1);
-  // The two upper stops are 0.002 apart: one partition; the gold's floor is one of its own.
-  for (const auto& p : cut) {
-    REQUIRE(p.outcomes.size() == 1);
-    const bool gold_floor = td.state(p.rows()[0])(1) == Approx(0.77);
-    CHECK(p.size() == (gold_floor ? 12 : 24));
-    for (Index r : p.rows()) {
-      CHECK((td.state(r)(1) == Approx(0.77)) == gold_floor);
-      CHECK((td.next_state(r)(0) >= 0.644) == gold_floor);
-    }
-  }
-  config.split_gap = -0.1;
-  CHECK_THROWS_WITH(partition_option(td, 0, effects, starts, config), Catch::Contains("split_gap -0.1"));
-}
-
 TEST_CASE("partition: split_next_options keeps a stop on a ladder and one on the floor below apart",
           "[abstraction][partition]") {
   // A go_down from x = 0.30 stops on a ladder (y = 0.508-0.514, 4 of 19 runs: only up and down can

@@ -42,12 +42,6 @@ struct PartitionConfig {
   // cannot share a start-set cluster (for DBSCAN: whenever this >= the start-set clusterer's eps),
   // so the clusterer is not asked. Set it to infinity for a clusterer without a neighbourhood radius.
   Scalar separation = 0.07;
-  // When > 0, an effect cluster is cut where the rows of its start-state clusters (the start-set
-  // clusterer's) end in ranges more than this far apart in some changed variable: DBSCAN chains stop
-  // positions a few pixels apart into one outcome, and where each start region stops at its own
-  // place the one outcome's symbol covers them all (0 = off, the reference). 0.01 is about two moves
-  // of the Treasure Game (2-4 px of 672). Off by default: the reference has no such rule.
-  Scalar split_gap = 0;
   // An effect cluster is cut where its rows end in states that afford different options (the data's
   // next_options) and those groups' end ranges do not meet in some changed variable: a stop on a
   // ladder and one on the floor below are then two outcomes however few pixels lie between them,
@@ -103,7 +97,7 @@ struct PartitionStats {
   Index noise_dropped = 0;       // ... of which were too far from every cluster (dropped, counted)
   Index tiny_pieces = 0;         // pieces below min_cluster_size or without a start-state cluster ...
   Index tiny_attached = 0;       // ... of which joined the nearest partition
-  Index effect_splits = 0;       // effect clusters cut by start region (split_gap) or next options
+  Index effect_splits = 0;       // effect clusters cut by next options (split_next_options)
 
   template <typename Archive>
   void serialize(Archive& ar) {
@@ -236,60 +230,6 @@ struct UnionFind {
   }
 };
 
-// PartitionConfig::split_gap: cuts one effect cluster (`members`: columns of X, the masked next
-// states of `rows`) into the groups of its start-state clusters whose effect ranges lie more than
-// `gap` apart in some variable. Start-state noise joins the group whose range is nearest its effect.
-// Returns the pieces, each ascending, in order of their first member; one piece when nothing is cut.
-template <typename C>
-std::vector<std::vector<Index>> split_by_start(const C& clusterer, const PointsView& starts, const Points& X,
-                                               const std::vector<Index>& rows, const std::vector<Index>& members,
-                                               Scalar gap, OptionId option) {
-  std::vector<Index> member_rows;
-  for (Index i : members) member_rows.push_back(rows[static_cast<std::size_t>(i)]);
-  const Labels labels = cluster_checked(clusterer, gather(starts, member_rows), option);
-  const int k = cluster_count(labels);
-  if (k <= 1) return {members};
-  std::vector<State> lo(static_cast<std::size_t>(k), State::Constant(X.rows(), std::numeric_limits<Scalar>::infinity()));
-  std::vector<State> hi(static_cast<std::size_t>(k), State::Constant(X.rows(), -std::numeric_limits<Scalar>::infinity()));
-  for (std::size_t j = 0; j < members.size(); ++j) {
-    const int l = labels(static_cast<Index>(j));
-    if (l < 0) continue;
-    lo[static_cast<std::size_t>(l)] = lo[static_cast<std::size_t>(l)].cwiseMin(X.col(members[j]));
-    hi[static_cast<std::size_t>(l)] = hi[static_cast<std::size_t>(l)].cwiseMax(X.col(members[j]));
-  }
-  UnionFind uf(static_cast<std::size_t>(k));
-  for (int a = 0; a < k; ++a)
-    for (int b = a + 1; b < k; ++b) {
-      const auto ua = static_cast<std::size_t>(a), ub = static_cast<std::size_t>(b);
-      const bool apart = ((lo[ua] - hi[ub]).array() > gap).any() || ((lo[ub] - hi[ua]).array() > gap).any();
-      if (!apart) uf.unite(a, b);
-    }
-  std::vector<int> piece_of_root(static_cast<std::size_t>(k), -1);
-  std::vector<std::vector<Index>> pieces;
-  for (std::size_t j = 0; j < members.size(); ++j) {
-    int l = labels(static_cast<Index>(j));
-    if (l < 0) {  // the group whose effect range is nearest (distance to the box, largest over variables)
-      Scalar best = std::numeric_limits<Scalar>::infinity();
-      const auto x = X.col(members[j]);
-      for (int g = 0; g < k; ++g) {
-        const auto ug = static_cast<std::size_t>(g);
-        const Scalar d = (lo[ug] - x).cwiseMax(x - hi[ug]).cwiseMax(0).maxCoeff();
-        if (d < best) {
-          best = d;
-          l = g;
-        }
-      }
-    }
-    const auto root = static_cast<std::size_t>(uf.find(l));
-    if (piece_of_root[root] < 0) {
-      piece_of_root[root] = static_cast<int>(pieces.size());
-      pieces.emplace_back();
-    }
-    pieces[static_cast<std::size_t>(piece_of_root[root])].push_back(members[j]);
-  }
-  return pieces;
-}
-
 // PartitionConfig::split_next_options: cuts one effect cluster (`members`: columns of X, the masked
 // next states of `rows`) into groups of rows whose next states afford the same options, uniting
 // groups whose end ranges meet in every variable. Pieces ascending, in order of their first member.
@@ -353,7 +293,6 @@ std::vector<Partition> partition_option(const TransitionData& data, OptionId opt
   auto option_rows = data.rows_of(option);
   if (option_rows.empty()) fail("partition_option: option {} has no transitions", option);
   if (config.min_cluster_size < 1) fail("PartitionConfig: min_cluster_size {} must be >= 1", config.min_cluster_size);
-  if (!(config.split_gap >= 0)) fail("PartitionConfig: split_gap {} must be >= 0", config.split_gap);
   PartitionStats stats;
   const PointsView starts = data.states();
   const PointsView ends = data.next_states();
@@ -432,15 +371,9 @@ std::vector<Partition> partition_option(const TransitionData& data, OptionId opt
     std::vector<std::vector<Index>> clusters;
     for (const auto& group : members) {
       if (group.empty()) continue;
-      auto cut = config.split_gap > 0
-                     ? detail::split_by_start(starts_clusterer, starts, X, rows, group, config.split_gap, option)
+      auto cut = config.split_next_options && data.has_next_options()
+                     ? detail::split_by_next_options(data, X, rows, group)
                      : std::vector<std::vector<Index>>{group};
-      if (config.split_next_options && data.has_next_options()) {
-        std::vector<std::vector<Index>> finer;
-        for (const auto& piece : cut)
-          for (auto& p : detail::split_by_next_options(data, X, rows, piece)) finer.push_back(std::move(p));
-        cut = std::move(finer);
-      }
       stats.effect_splits += static_cast<Index>(cut.size()) - 1;
       for (const auto& piece : cut) {
         clusters.emplace_back();
