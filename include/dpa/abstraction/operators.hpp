@@ -315,7 +315,8 @@ std::vector<GroundedAction> ground_partition(const Partition& partition, int par
       // Outcomes of the same literals (two outcomes observed to end alike) are one.
       auto same = std::find_if(a.outcomes.begin(), a.outcomes.end(),
                                [&](const GroundedOutcome& x) { return !x.failure() && x.add == o.add && x.del == o.del; });
-      if (same != a.outcomes.end()) same->probability += o.probability;
+      // (Shares that sum to one can round above it: 9/28 + 18/28 + 1/28 is 1 + 2^-52.)
+      if (same != a.outcomes.end()) same->probability = std::min(1.0, same->probability + o.probability);
       else a.outcomes.push_back(std::move(o));
     };
     if (data && !data->unknown_outcomes) {
