@@ -80,7 +80,7 @@ if(DPA_BUILD_TESTS)
   # today's defaults, --reference-rules the reference pipeline's.
   add_test(NAME "examples: treasure_game's default rules and novelty babbling are those of the committed grid"
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game>
-                   -DGRID=${CMAKE_CURRENT_SOURCE_DIR}/results/whole-factors/domain1-DB-NB/grid.txt "-DARGS=--strategies;DB,NB"
+                   -DGRID=${CMAKE_CURRENT_SOURCE_DIR}/results/next-options-domains-1-4/grid.txt "-DARGS=--strategies;DB,NB"
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_settings.cmake)
   add_test(NAME "examples: treasure_game --reference-rules is the reference presets of the committed grid"
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game>
