@@ -29,8 +29,8 @@ enum class SymbolIdentity {
   // meeting in every variable; the symbol added first stands for both.
   mean_and_range,
   // Each holds on at least `coverage` of the other's samples; they are one symbol, refitted on the
-  // union of the rows of every candidate found to be it (Abstraction::build), so that no outcome it
-  // stands for lands outside it. Scale-free, and symmetric: near-copies of one place merge, two
+  // union of the rows of every candidate found to be it (Abstraction::build), so that it describes
+  // every outcome it stands for, not only the best supported one's. Scale-free, and symmetric: near-copies of one place merge, two
   // places side by side do not. Under mean_and_range, with a mean gap wider than the symbols themselves, a narrow first
   // symbol swallows every later candidate whose range it meets, and no symbol then holds where the
   // candidate reached beyond it, so no action can start there.
