@@ -12,10 +12,10 @@
 
 #if DPA_HAVE_LIBSVM
 #include <libsvm/svm.h>
+#endif
 
 // The file's own namespace: the layer's test files compile as one translation unit.
 namespace test_svm {
-#endif
 
 namespace {
 
