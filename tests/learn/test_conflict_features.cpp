@@ -58,6 +58,38 @@ TEST_CASE("resolve_label_conflicts adds the variable that decides a small region
   CHECK(again.added.empty());
 }
 
+// The same door, but every lever's angle spreads within its state (down in [0, 0.15], up in
+// [0.85, 1], as the game draws it), and two levers that do not matter are among the selected
+// variables: variable 1 decides the door, variables 2 and 3 are selected and irrelevant.
+std::pair<Points, Labels> spread_lever_problem(Index n, dpa::Rng& rng) {
+  Points X(4, n);
+  Labels y(n);
+  auto angle = [&](bool up) { return (up ? 0.85 : 0.0) + 0.15 * dpa::uniform01(rng); };
+  for (Index i = 0; i < n; ++i) {
+    X(0, i) = (std::floor(dpa::uniform01(rng) * 10) + 0.5) / 10;
+    for (Index v = 1; v < 4; ++v) X(v, i) = angle(dpa::uniform01(rng) < 0.5);
+    const bool left = X(0, i) < 0.5, at_door = std::abs(X(0, i) - 0.75) < 1e-9;
+    y(i) = left || (at_door && X(1, i) > 0.5);
+  }
+  return {X, y};
+}
+
+TEST_CASE("resolve_label_conflicts finds the door where the selected levers' angles spread", "[conflicts]") {
+  // A grid of 0.02 cuts each selected lever into about eight cells per state, so the door's ~200
+  // points fall into cells of about one point and none holds both labels twice; the runs of
+  // values keep each lever state one cell.
+  dpa::Rng data_rng(11), rng(9);
+  const auto [X, y] = spread_lever_problem(2000, data_rng);
+  ConflictReport report;
+  const auto features = resolve_label_conflicts(X, y, {0, 2, 3}, ConflictConfig{}, rng, &report);
+  CHECK(features == std::vector<int>{0, 1, 2, 3});
+  CHECK(report.added == std::vector<int>{1});
+  // The door's position under the four states of the two selected levers.
+  CHECK(report.conflict_cells == 4);
+  CHECK(report.conflict_points > 100);
+  CHECK(report.conflict_points < 300);
+}
+
 TEST_CASE("resolve_label_conflicts adds nothing where the labels are a coin flip", "[conflicts]") {
   dpa::Rng data_rng(5), rng(9);
   const auto [X, y] = lever_problem(2000, false, data_rng);
@@ -71,8 +103,8 @@ TEST_CASE("resolve_label_conflicts rejects bad settings and mismatched labels", 
   dpa::Rng data_rng(5), rng(9);
   const auto [X, y] = lever_problem(100, true, data_rng);
   ConflictConfig bad;
-  bad.cell = 0;
-  CHECK_THROWS_AS(resolve_label_conflicts(X, y, {0}, bad, rng), dpa::Error);
+  bad.gap = 0;
+  CHECK_THROWS_WITH(resolve_label_conflicts(X, y, {0}, bad, rng), Catch::Contains("gap = 0"));
   bad = {};
   bad.purity = 0.4;
   CHECK_THROWS_AS(resolve_label_conflicts(X, y, {0}, bad, rng), dpa::Error);

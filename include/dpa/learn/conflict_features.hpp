@@ -2,10 +2,13 @@
 // small region. The selection scores a variable by what it adds to the whole training set, so a
 // variable that decides the outcome for a few percent of the positives gains less than the
 // thresholds, and the precondition then promises that outcome where it does not happen. Here the
-// training points are bucketed into cells of the selected variables; a cell that holds both labels
+// training points are grouped into cells of the selected variables; a cell that holds both labels
 // is a conflict the selected variables cannot resolve, and a candidate variable that splits such cells
 // (a threshold with the labels on either side, a gap between them) clearly more often than the same
 // variable shuffled within each cell is added, the most useful first, until none qualifies.
+// A cell is a run of each selected variable's values with no gap of `gap` in it, not a fixed grid:
+// one situation's values spread (a lever's angle over 0.15, a floor's height over a few pixels), and a
+// grid would cut it into cells too small to hold both labels.
 #pragma once
 
 #include <algorithm>
@@ -24,7 +27,7 @@
 namespace dpa::learn {
 
 struct ConflictConfig {
-  double cell = 0.02;          // cell side on each selected variable (states are in [0, 1])
+  double gap = 0.02;           // values this far apart lie in different cells (states are in [0, 1])
   Index min_per_label = 2;     // a cell counts as a conflict with at least this many of each label
   double purity = 0.9;         // a split resolves a cell when it recalls this share of each label
   Index min_resolved = 4;      // ... and a variable is added when it resolves this many points of each label
@@ -40,15 +43,32 @@ struct ConflictReport {
 
 namespace detail {
 
+// The run of each value of variable `v`: sorted, a new run starts where a value lies at least `gap`
+// above the previous one.
+inline std::vector<std::int64_t> value_runs(const Points& X, int v, double gap) {
+  const Index n = X.cols();
+  std::vector<Index> order(static_cast<std::size_t>(n));
+  for (Index i = 0; i < n; ++i) order[static_cast<std::size_t>(i)] = i;
+  std::sort(order.begin(), order.end(), [&](Index a, Index b) { return X(v, a) < X(v, b); });
+  std::vector<std::int64_t> run(static_cast<std::size_t>(n), 0);
+  std::int64_t k = 0;
+  for (std::size_t r = 1; r < order.size(); ++r) {
+    if (X(v, order[r]) - X(v, order[r - 1]) >= gap) ++k;
+    run[static_cast<std::size_t>(order[r])] = k;
+  }
+  return run;
+}
+
 // Points (column indices) per cell of `features`, only the cells holding both labels with at least
 // min_per_label of each.
 inline std::vector<std::vector<Index>> conflict_cells(const Points& X, const Labels& y, const std::vector<int>& features,
                                                       const ConflictConfig& config) {
+  std::vector<std::vector<std::int64_t>> runs;
+  for (int f : features) runs.push_back(value_runs(X, f, config.gap));
   std::map<std::vector<std::int64_t>, std::vector<Index>> cells;
   std::vector<std::int64_t> key(features.size());
   for (Index i = 0; i < X.cols(); ++i) {
-    for (std::size_t a = 0; a < features.size(); ++a)
-      key[a] = static_cast<std::int64_t>(std::floor(X(features[a], i) / config.cell));
+    for (std::size_t a = 0; a < features.size(); ++a) key[a] = runs[a][static_cast<std::size_t>(i)];
     cells[key].push_back(i);
   }
   std::vector<std::vector<Index>> out;
@@ -99,7 +119,7 @@ inline std::pair<Index, Index> resolved_points(const Points& X, const Labels& y,
     if (rng) dpa::shuffle(values, *rng);
     vl.clear();
     for (std::size_t k = 0; k < rows.size(); ++k) vl.emplace_back(values[k], y(rows[k]) == 1 ? 1 : 0);
-    const auto r = resolved_by_split(vl, config.purity, config.cell);
+    const auto r = resolved_by_split(vl, config.purity, config.gap);
     sum.first += r.first, sum.second += r.second;
   }
   return sum;
@@ -109,7 +129,7 @@ inline std::pair<Index, Index> resolved_points(const Points& X, const Labels& y,
 
 // Throws dpa::Error naming the first bad setting (PreconditionSvm checks it when constructed).
 inline void check_conflict_config(const ConflictConfig& config) {
-  if (!(config.cell > 0) || !std::isfinite(config.cell)) fail("ConflictConfig: cell = {} must be finite and > 0", config.cell);
+  if (!(config.gap > 0) || !std::isfinite(config.gap)) fail("ConflictConfig: gap = {} must be finite and > 0", config.gap);
   if (!(config.purity > 0.5 && config.purity <= 1)) fail("ConflictConfig: purity = {} must be in (0.5, 1]", config.purity);
   if (config.permutations < 1) fail("ConflictConfig: permutations = {} must be >= 1", config.permutations);
 }
