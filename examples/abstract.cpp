@@ -19,6 +19,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -250,12 +251,25 @@ int run(int argc, char** argv) {
     if (held_out) {
       dpa::OptionId options = 0;
       for (auto o : data.initiation.option_ids()) options = std::max<dpa::OptionId>(options, o + 1);
-      const auto f = dpa::agent::score_model(model, held_out->initiation, held_out->transitions, options);
+      const auto f = dpa::agent::score_model(model, held_out->initiation, held_out->transitions, options, &data.transitions);
       fmt::print("held-out fidelity: preconditions balanced accuracy {:.3f} (recall {:.3f}, specificity {:.3f}) over {} "
                  "initiation rows; effects top-1 {:.3f}, mean ln p {:.3f}, {} of {} transitions grounded, {} impossible\n",
                  f.precondition_balanced_accuracy(), f.precondition_recall(), f.precondition_specificity(),
                  f.initiation_rows, f.effect_top1_accuracy(), f.effect_mean_log_probability(), f.transitions_grounded,
                  f.transitions, f.impossible);
+      // Split by start: the learned data ran the option from the transition's symbolic state, or never.
+      const dpa::Index seen_grounded = f.transitions_grounded - f.novel_grounded;
+      fmt::print("  from starts the learned data ran the option from: {} transitions, {} grounded, top-1 {:.3f}, mean ln p "
+                 "{:.3f}, {} impossible\n",
+                 f.transitions - f.novel_transitions, seen_grounded,
+                 dpa::agent::ModelFidelity::ratio(f.top1_hits - f.novel_top1_hits, seen_grounded),
+                 seen_grounded > 0 ? (f.log_probability_sum - f.novel_log_probability_sum) / static_cast<double>(seen_grounded)
+                                   : std::numeric_limits<double>::quiet_NaN(),
+                 f.impossible - f.novel_impossible);
+      fmt::print("  from starts it never ran the option from: {} transitions, {} grounded, top-1 {:.3f}, mean ln p {:.3f}, "
+                 "{} impossible\n",
+                 f.novel_transitions, f.novel_grounded, f.novel_top1_accuracy(), f.novel_mean_log_probability(),
+                 f.novel_impossible);
     }
     fmt::print("summary: {} partitions, {} factors, {} symbols, {} actions, goal {}; build {:.2f} s, total {:.2f} s\n",
                model.partitions().size(), model.factors().size(), model.symbol_count(), model.actions().size(),

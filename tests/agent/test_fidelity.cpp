@@ -122,6 +122,36 @@ TEST_CASE("score_model: precondition and effect figures on a corridor computed b
   CHECK(f.effect_mean_log_probability() == Approx(expected));
 }
 
+TEST_CASE("score_model: the effect figures of starts the learned data never ran the option from", "[fidelity]") {
+  const CorridorModel model;
+  // Learned from: right run from cell 0 only. Scored: right from cell 0 (seen; predicted with 1),
+  // right from cell 1 (novel; 0.5 tied with the failure: grounded, no hit), left from cell 2 (novel:
+  // the learned data never ran left; predicted with 1, a hit) and left from cell 1 (novel, not grounded).
+  dpa::TransitionData learned(1);
+  learned.append(0, at(0.0), at(0.5), -1);
+  learned.append(0, at(0.0), at(0.5), -1);
+  dpa::TransitionData transitions(1);
+  transitions.append(0, at(0.0), at(0.5), -1);
+  transitions.append(0, at(0.5), at(1.0), -1);
+  transitions.append(1, at(1.0), at(0.5), -1);
+  transitions.append(1, at(0.5), at(0.0), -1);
+  const auto f = dpa::agent::score_model(model, dpa::InitiationData(1), transitions, 2, &learned);
+  CHECK(f.transitions_grounded == 3);
+  CHECK(f.top1_hits == 2);
+  CHECK(f.novel_transitions == 3);
+  CHECK(f.novel_grounded == 2);
+  CHECK(f.novel_top1_hits == 1);
+  CHECK(f.novel_top1_accuracy() == Approx(0.5));
+  CHECK(f.novel_mean_log_probability() == Approx((std::log(0.5) + std::log(1.0)) / 2));
+  CHECK(f.novel_impossible == 0);
+  // Without the learned data, no transition is counted novel; a learned set of another width is an error.
+  const auto plain = dpa::agent::score_model(model, dpa::InitiationData(1), transitions, 2);
+  CHECK(plain.novel_transitions == 0);
+  CHECK(std::isnan(plain.novel_top1_accuracy()));
+  const dpa::TransitionData wide(2);
+  CHECK_THROWS_AS(dpa::agent::score_model(model, dpa::InitiationData(1), transitions, 2, &wide), dpa::Error);
+}
+
 TEST_CASE("score_model: the actions of one option's partitions predict together, their masses added", "[fidelity]") {
   using dpa::abstraction::GroundedAction;
   CorridorModel model;

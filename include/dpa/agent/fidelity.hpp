@@ -9,7 +9,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <set>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -37,6 +39,11 @@ struct ModelFidelity {
   double log_probability_sum = 0;  // sum over the grounded ones of ln P(observed end symbols)
   Index top1_hits = 0;             // the most likely predicted symbolic state was the observed one
   Index impossible = 0;            // the observed end symbols had probability 0 in the model
+  // The same figures for the transitions whose option the data the model was learned from never
+  // executed from their symbolic start state (score_model's `learned_from`): there the model has only
+  // its classifiers' generalization and the partitions' own outcomes to go by.
+  Index novel_transitions = 0, novel_grounded = 0, novel_top1_hits = 0, novel_impossible = 0;
+  double novel_log_probability_sum = 0;
 
   static double ratio(Index a, Index b) {
     return b > 0 ? static_cast<double>(a) / static_cast<double>(b) : std::numeric_limits<double>::quiet_NaN();
@@ -51,6 +58,11 @@ struct ModelFidelity {
                                     : std::numeric_limits<double>::quiet_NaN();
   }
   double effect_top1_accuracy() const { return ratio(top1_hits, transitions_grounded); }
+  double novel_top1_accuracy() const { return ratio(novel_top1_hits, novel_grounded); }
+  double novel_mean_log_probability() const {
+    return novel_grounded > 0 ? novel_log_probability_sum / static_cast<double>(novel_grounded)
+                              : std::numeric_limits<double>::quiet_NaN();
+  }
 };
 
 // Whether ω^EX carried the agent to its target: per collection episode that replayed it, whether
@@ -141,10 +153,11 @@ inline std::vector<Index> consecutive_groups(const PointsView& states, Points& d
 // actions applicable in its symbolic start state: each action's non-failure outcomes are the chance
 // that the world follows its partition, and one execution follows one partition, so their masses
 // add (scaled down to 1 where they exceed it, as classifier scores of overlapping partitions can);
-// what is left predicts "failed", which no observed transition is.
+// what is left predicts "failed", which no observed transition is. With `learned_from` (the
+// transitions the model was built from), the effect figures are split out for novel starts too.
 template <typename Model>
 ModelFidelity score_model(const Model& m, const InitiationData& initiation, const TransitionData& transitions,
-                          OptionId known_options) {
+                          OptionId known_options, const TransitionData* learned_from = nullptr) {
   if (initiation.size() > 0 && transitions.size() > 0 && initiation.state_dim() != transitions.state_dim())
     fail("score_model: initiation states have dimension {}, transition states {}", initiation.state_dim(),
          transitions.state_dim());
@@ -185,6 +198,19 @@ ModelFidelity score_model(const Model& m, const InitiationData& initiation, cons
 
   // Effects.
   if (transitions.size() > 0) {
+    // The (option, sorted symbolic start state) pairs the learned data executed.
+    std::set<std::pair<OptionId, std::vector<int>>> executed;
+    if (learned_from) {
+      if (learned_from->state_dim() != transitions.state_dim())
+        fail("score_model: the learned-from transitions have {} state variables, the scored ones {}",
+             learned_from->state_dim(), transitions.state_dim());
+      auto seen = symbolic_states(m, Points(learned_from->states()));
+      for (Index r = 0; r < learned_from->size(); ++r) {
+        auto& s = seen[static_cast<std::size_t>(r)];
+        std::sort(s.begin(), s.end());
+        executed.emplace(learned_from->option(r), std::move(s));
+      }
+    }
     const auto starts = symbolic_states(m, Points(transitions.states()));
     const auto ends = symbolic_states(m, Points(transitions.next_states()));
     for (Index r = 0; r < transitions.size(); ++r) {
@@ -193,12 +219,14 @@ ModelFidelity score_model(const Model& m, const InitiationData& initiation, cons
       ++out.transitions;
       auto start = starts[static_cast<std::size_t>(r)];
       const auto flags = detail::symbol_flags(start, symbols);
+      std::sort(start.begin(), start.end());
+      const bool novel = learned_from && !executed.contains({o, start});
+      out.novel_transitions += novel;
       std::vector<std::size_t> acts;
       for (std::size_t k : by_option[static_cast<std::size_t>(o)])
         if (detail::applicable(m.action(k), flags)) acts.push_back(k);
       if (acts.empty()) continue;
       ++out.transitions_grounded;
-      std::sort(start.begin(), start.end());
       auto end = ends[static_cast<std::size_t>(r)];
       std::sort(end.begin(), end.end());
       // The predicted distribution over next symbolic states (failure as one state of its own).
@@ -222,9 +250,17 @@ ModelFidelity score_model(const Model& m, const InitiationData& initiation, cons
         else best_other = std::max(best_other, p);
       }
       // A tie with another outcome is not a hit: the model could not say which would happen.
-      out.top1_hits += p_observed > 0 && p_observed > best_other;
+      const bool hit = p_observed > 0 && p_observed > best_other;
+      const double log_p = std::log(std::max(p_observed, fidelity_probability_floor));
+      out.top1_hits += hit;
       out.impossible += !(p_observed > 0);
-      out.log_probability_sum += std::log(std::max(p_observed, fidelity_probability_floor));
+      out.log_probability_sum += log_p;
+      if (novel) {
+        ++out.novel_grounded;
+        out.novel_top1_hits += hit;
+        out.novel_impossible += !(p_observed > 0);
+        out.novel_log_probability_sum += log_p;
+      }
     }
   }
   return out;
