@@ -246,7 +246,9 @@ std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const
       for (const auto& state : seen) observed.push_back(state[static_cast<std::size_t>(factor_ids[k])]);
       std::vector<int> supported;
       for (int id : all) {
-        auto in = vocabulary[static_cast<std::size_t>(id)].holds_in(context);
+        // Where the symbol holds is needed for the density-floor test and for the joint one only.
+        const bool need_holds = !config.support_by_observation || !holds.empty();
+        auto in = need_holds ? vocabulary[static_cast<std::size_t>(id)].holds_in(context) : std::vector<char>{};
         const bool support = config.support_by_observation
                                  ? std::find(observed.begin(), observed.end(), id) != observed.end()
                                  : std::find(in.begin(), in.end(), char{1}) != in.end();
