@@ -238,6 +238,58 @@ TEST_CASE("reuse: a precondition is kept only where it labels the new data right
   }
 }
 
+TEST_CASE("reuse: with search_agreement, outgrown settings are searched again only where the old fit fails",
+          "[abstraction][reuse]") {
+  using dpa::abstraction::learn_precondition;
+  const dpa::learn::PreconditionSvm svm;
+  dpa::abstraction::PreconditionConfig config;
+  config.reuse_growth = 0.25;
+  // The old data: starts in [0, 0.19], infeasible states in [0.6, 0.79].
+  dpa::TransitionData t(1);
+  dpa::InitiationData init(1);
+  for (int k = 0; k < 20; ++k) add_start(t, 0.01 * k), add_infeasible(init, 0.6 + 0.01 * k);
+  std::vector<Index> old_rows(20);
+  for (Index k = 0; k < 20; ++k) old_rows[static_cast<std::size_t>(k)] = k;
+  const std::vector<Partition> old_part{partition_of(0, old_rows)};
+  dpa::Rng rng(1);
+  const auto before = learn_precondition(t, init, old_part, 0, svm, config, rng);
+  REQUIRE_FALSE(before.reused_settings());
+  REQUIRE(before.searched_positives() == 20);
+  const auto now_all = [&] {
+    std::vector<Index> rows(static_cast<std::size_t>(t.size()));
+    for (Index k = 0; k < t.size(); ++k) rows[static_cast<std::size_t>(k)] = k;
+    return std::vector<Partition>{partition_of(0, rows)};
+  };
+  const auto refit = [&](double search) {
+    auto c = config;
+    c.search_agreement = search;
+    const auto now = now_all();
+    dpa::Rng r(2);
+    return learn_precondition(t, init, now, 0, svm, c, r, {&before, &old_part[0], 20, 20});
+  };
+
+  SECTION("the data doubled inside the old classes' regions: refitted with the old settings") {
+    for (int k = 0; k < 20; ++k) add_start(t, 0.005 + 0.01 * k), add_infeasible(init, 0.605 + 0.01 * k);
+    REQUIRE(before.probability(dpa::State::Constant(1, 0.105)) > 0.5);
+    const auto searched = refit(0);  // growth alone: 100% > 25%, so a search
+    CHECK_FALSE(searched.reused_settings());
+    CHECK(searched.searched_positives() == 40);
+    const auto reused = refit(0.9);
+    CHECK(reused.reused_settings());
+    CHECK(reused.positives() == 40);  // refitted on the new data...
+    CHECK(reused.searched_positives() == 20);  // ...with the settings of the search at 20
+    CHECK(reused.classifier()->gamma() == before.classifier()->gamma());
+  }
+  SECTION("new starts where the old classifier says no: searched again") {
+    for (int k = 0; k < 20; ++k) add_start(t, 0.5 + 0.004 * k);
+    REQUIRE(before.probability(dpa::State::Constant(1, 0.56)) < 0.5);
+    const auto searched = refit(0.9);
+    CHECK_FALSE(searched.reused_settings());
+    CHECK(searched.searched_positives() == 40);
+    CHECK(searched.probability(dpa::State::Constant(1, 0.56)) > 0.5);
+  }
+}
+
 TEST_CASE("reuse: keep_agreement is checked", "[abstraction][reuse]") {
   dpa::AbstractionConfig bad;
   bad.precondition.keep_agreement = 1.5;
@@ -245,6 +297,11 @@ TEST_CASE("reuse: keep_agreement is checked", "[abstraction][reuse]") {
   bad.precondition.keep_agreement = 0.9;
   bad.precondition.keep_check_rows = 0;
   CHECK_THROWS_WITH(dpa::Abstraction(bad), Catch::Contains("keep_check_rows 0"));
+  dpa::AbstractionConfig search;
+  search.precondition.search_agreement = 1.5;
+  CHECK_THROWS_WITH(dpa::Abstraction(search), Catch::Contains("search_agreement 1.5"));
+  search.precondition.search_agreement = 0.9;
+  CHECK_THROWS_WITH(dpa::Abstraction(search), Catch::Contains("search_agreement needs reuse_growth"));
 }
 
 }  // namespace test_reuse

@@ -52,6 +52,11 @@ struct PreconditionConfig {
   // are checked, drawn from the partition's stream.
   double keep_agreement = 0;
   Index keep_check_rows = 2000;
+  // With settings reuse, a continued partition whose data outgrew `reuse_growth` searches its settings
+  // again only where the previous classifier labels less than this share of what it has not seen right
+  // (positives or negatives, the rows of the keep check); else it is refitted with those settings,
+  // which still describe the new data. 0 = off: growth alone triggers the search.
+  double search_agreement = 0;
   // Each precondition reads whole factors: the classifier is handed the build's factors
   // (ClassifierTakesVariableGroups) and reads every variable of a factor it selects one of. The
   // symbols a precondition is grounded in are over whole factors anyway. Off: the reference, whose
@@ -69,6 +74,12 @@ inline void check_precondition_config(const PreconditionConfig& c) {
     fail("PreconditionConfig: keep_agreement {} must be in [0, 1]", c.keep_agreement);
   if (c.keep_agreement > 0 && c.keep_check_rows < 1)
     fail("PreconditionConfig: keep_check_rows {} must be >= 1 with keep_agreement", c.keep_check_rows);
+  if (!(c.search_agreement >= 0 && c.search_agreement <= 1))
+    fail("PreconditionConfig: search_agreement {} must be in [0, 1]", c.search_agreement);
+  if (c.search_agreement > 0 && !(c.reuse_growth > 0))
+    fail("PreconditionConfig: search_agreement needs reuse_growth > 0 (nothing is reused without it)");
+  if (c.search_agreement > 0 && c.keep_check_rows < 1)
+    fail("PreconditionConfig: keep_check_rows {} must be >= 1 with search_agreement", c.keep_check_rows);
   if (c.reuse_sigmoid && !(c.reuse_growth > 0))
     fail("PreconditionConfig: reuse_sigmoid needs reuse_growth > 0 (nothing is reused without it)");
 }
@@ -304,7 +315,11 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
     }
   const auto np = static_cast<Index>(pos.size()), nn = static_cast<Index>(neg.size());
   if (neg.empty()) return Precondition<Classifier>::always(np);
-  if (config.keep_agreement > 0 && previous && previous->classifier() && previous_fit.partition) {
+  // How well the previous classifier labels what it has not seen, positives and negatives (1 and 1
+  // when nothing asks: no keep check, no search trigger, or nothing continued).
+  double agree_pos = 1, agree_neg = 1;
+  const bool checked = previous && previous->classifier() && previous_fit.partition;
+  if (checked && (config.keep_agreement > 0 || config.search_agreement > 0)) {
     // What the previous classifier has not seen: rows moved in or new (positives); new infeasible
     // starts, and rows new to or moved out of the partition into its siblings (negatives).
     const auto before = previous_fit.partition->rows();
@@ -320,8 +335,11 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
           for (Index r : other.rows())
             if (r >= previous_fit.transitions || was_here(r)) unseen_neg.push_back({&starts, r});
     const double need = config.keep_agreement;
-    if (detail::agreement(*previous, unseen_pos, true, config.keep_check_rows, rng) >= need &&
-        detail::agreement(*previous, unseen_neg, false, config.keep_check_rows, rng) >= need) {
+    agree_pos = detail::agreement(*previous, unseen_pos, true, config.keep_check_rows, rng);
+    // (The keep check alone asks about the negatives only when the positives passed.)
+    if (config.search_agreement > 0 || (need > 0 && agree_pos >= need))
+      agree_neg = detail::agreement(*previous, unseen_neg, false, config.keep_check_rows, rng);
+    if (need > 0 && agree_pos >= need && agree_neg >= need) {
       Precondition<Classifier> kept = *previous;
       kept.set_kept();
       return kept;
@@ -332,9 +350,13 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
   bool reused = false;
   if constexpr (ClassifierReusesSettings<Classifier>) {
     const double g = 1 + config.reuse_growth;
-    reused = config.reuse_growth > 0 && previous && previous->classifier() &&
-             static_cast<double>(np) <= g * static_cast<double>(previous->searched_positives()) &&
+    const auto within_growth = [&] {
+      return static_cast<double>(np) <= g * static_cast<double>(previous->searched_positives()) &&
              static_cast<double>(nn) <= g * static_cast<double>(previous->searched_negatives());
+    };
+    const bool still_fits = config.search_agreement > 0 && checked && agree_pos >= config.search_agreement &&
+                            agree_neg >= config.search_agreement;
+    reused = config.reuse_growth > 0 && previous && previous->classifier() && (still_fits || within_growth());
     if (reused) {
       if constexpr (ClassifierReusesCalibration<Classifier>) {
         if (config.reuse_sigmoid) c.fit_with(previous->classifier()->calibrated_settings(), t.X, t.y, rng);
