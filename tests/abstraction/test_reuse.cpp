@@ -238,55 +238,105 @@ TEST_CASE("reuse: a precondition is kept only where it labels the new data right
   }
 }
 
-TEST_CASE("reuse: with search_agreement, outgrown settings are searched again only where the old fit fails",
+namespace {
+using dpa::Labels;
+using dpa::Points;
+using dpa::Rng;
+// A classifier whose settings are the one variable it reads: "x_d <= t". fit() searches the variable
+// that separates the labels with the fewest errors; fit_with() fits the threshold on the given one.
+struct AxisThreshold {
+  int d = 0;
+  double t = 0;
+  struct Settings {
+    int d = 0;
+  };
+  Settings settings() const { return {d}; }
+  // The threshold on variable v that labels the most points right, and how many it gets wrong.
+  static std::pair<double, Index> best_threshold(const Points& X, const Labels& y, int v) {
+    std::pair<double, Index> best{0, X.cols() + 1};
+    for (Index i = 0; i < X.cols(); ++i) {
+      Index wrong = 0;
+      for (Index k = 0; k < X.cols(); ++k) wrong += (X(v, k) <= X(v, i)) != (y(k) == 1);
+      if (wrong < best.second) best = {X(v, i), wrong};
+    }
+    return best;
+  }
+  void fit(const Points& X, const Labels& y, Rng&) {
+    const auto a = best_threshold(X, y, 0), b = best_threshold(X, y, 1);
+    d = b.second < a.second ? 1 : 0;
+    t = (d == 1 ? b : a).first;
+  }
+  void fit_with(const Settings& s, const Points& X, const Labels& y, Rng&) {
+    d = s.d;
+    t = best_threshold(X, y, d).first;
+  }
+  double probability(const dpa::State& x) const { return x(d) <= t ? 1.0 : 0.0; }
+  Eigen::VectorXd probabilities(const Points& X) const {
+    Eigen::VectorXd p(X.cols());
+    for (Index i = 0; i < X.cols(); ++i) p(i) = X(d, i) <= t ? 1.0 : 0.0;
+    return p;
+  }
+};
+static_assert(dpa::ClassifierReusesSettings<AxisThreshold>);
+
+void add_start_2d(dpa::TransitionData& t, double x, double y) {
+  dpa::State s(2);
+  s << x, y;
+  t.append(0, s, s, 0.0);
+}
+void add_infeasible_2d(dpa::InitiationData& d, double x, double y) {
+  dpa::State s(2);
+  s << x, y;
+  d.append(s, 0, false);
+}
+}  // namespace
+
+TEST_CASE("reuse: with search_agreement, outgrown settings are searched again only where they cannot fit the new data",
           "[abstraction][reuse]") {
   using dpa::abstraction::learn_precondition;
-  const dpa::learn::PreconditionSvm svm;
   dpa::abstraction::PreconditionConfig config;
   config.reuse_growth = 0.25;
-  // The old data: starts in [0, 0.19], infeasible states in [0.6, 0.79].
-  dpa::TransitionData t(1);
-  dpa::InitiationData init(1);
-  for (int k = 0; k < 20; ++k) add_start(t, 0.01 * k), add_infeasible(init, 0.6 + 0.01 * k);
+  // The old data: starts at x <= 0.19 and y = 0.4, infeasible states at x >= 0.6 and y = 0.6: either
+  // variable separates them, and the search takes x (the first of a tie).
+  dpa::TransitionData t(2);
+  dpa::InitiationData init(2);
+  for (int k = 0; k < 20; ++k) add_start_2d(t, 0.01 * k, 0.4), add_infeasible_2d(init, 0.6 + 0.01 * k, 0.6);
   std::vector<Index> old_rows(20);
   for (Index k = 0; k < 20; ++k) old_rows[static_cast<std::size_t>(k)] = k;
   const std::vector<Partition> old_part{partition_of(0, old_rows)};
   dpa::Rng rng(1);
-  const auto before = learn_precondition(t, init, old_part, 0, svm, config, rng);
-  REQUIRE_FALSE(before.reused_settings());
+  const auto before = learn_precondition(t, init, old_part, 0, AxisThreshold{}, config, rng);
+  REQUIRE(before.classifier()->d == 0);
   REQUIRE(before.searched_positives() == 20);
-  const auto now_all = [&] {
-    std::vector<Index> rows(static_cast<std::size_t>(t.size()));
-    for (Index k = 0; k < t.size(); ++k) rows[static_cast<std::size_t>(k)] = k;
-    return std::vector<Partition>{partition_of(0, rows)};
-  };
   const auto refit = [&](double search) {
     auto c = config;
     c.search_agreement = search;
-    const auto now = now_all();
+    std::vector<Index> rows(static_cast<std::size_t>(t.size()));
+    for (Index k = 0; k < t.size(); ++k) rows[static_cast<std::size_t>(k)] = k;
+    const std::vector<Partition> now{partition_of(0, rows)};
     dpa::Rng r(2);
-    return learn_precondition(t, init, now, 0, svm, c, r, {&before, &old_part[0], 20, 20});
+    return learn_precondition(t, init, now, 0, AxisThreshold{}, c, r, {&before, &old_part[0], 20, 20});
   };
 
-  SECTION("the data doubled inside the old classes' regions: refitted with the old settings") {
-    for (int k = 0; k < 20; ++k) add_start(t, 0.005 + 0.01 * k), add_infeasible(init, 0.605 + 0.01 * k);
-    REQUIRE(before.probability(dpa::State::Constant(1, 0.105)) > 0.5);
+  SECTION("the data doubled, still separated by x: refitted with the old variable") {
+    for (int k = 0; k < 20; ++k) add_start_2d(t, 0.3 + 0.01 * k, 0.4), add_infeasible_2d(init, 0.8 + 0.01 * k, 0.6);
     const auto searched = refit(0);  // growth alone: 100% > 25%, so a search
     CHECK_FALSE(searched.reused_settings());
     CHECK(searched.searched_positives() == 40);
     const auto reused = refit(0.9);
     CHECK(reused.reused_settings());
-    CHECK(reused.positives() == 40);  // refitted on the new data...
+    CHECK(reused.positives() == 40);           // refitted on the new data...
     CHECK(reused.searched_positives() == 20);  // ...with the settings of the search at 20
-    CHECK(reused.classifier()->gamma() == before.classifier()->gamma());
+    CHECK(reused.probability(dpa::State::Constant(2, 0.45)) == 1.0);  // the new starts at x = 0.3-0.49
+    CHECK(reused.classifier()->d == 0);
   }
-  SECTION("new starts where the old classifier says no: searched again") {
-    for (int k = 0; k < 20; ++k) add_start(t, 0.5 + 0.004 * k);
-    REQUIRE(before.probability(dpa::State::Constant(1, 0.56)) < 0.5);
+  SECTION("new data that only y separates: the old variable cannot fit it, so a search") {
+    // New starts at y = 0.1 and new infeasible states at y = 0.9, both across the whole x range.
+    for (int k = 0; k < 20; ++k) add_start_2d(t, 0.05 * k, 0.1), add_infeasible_2d(init, 0.05 * k, 0.9);
     const auto searched = refit(0.9);
     CHECK_FALSE(searched.reused_settings());
     CHECK(searched.searched_positives() == 40);
-    CHECK(searched.probability(dpa::State::Constant(1, 0.56)) > 0.5);
+    CHECK(searched.classifier()->d == 1);
   }
 }
 

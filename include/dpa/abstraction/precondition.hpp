@@ -52,10 +52,11 @@ struct PreconditionConfig {
   // are checked, drawn from the partition's stream.
   double keep_agreement = 0;
   Index keep_check_rows = 2000;
-  // With settings reuse, a continued partition whose data outgrew `reuse_growth` searches its settings
-  // again only where the previous classifier labels less than this share of what it has not seen right
-  // (positives or negatives, the rows of the keep check); else it is refitted with those settings,
-  // which still describe the new data. 0 = off: growth alone triggers the search.
+  // With settings reuse, a continued partition whose data outgrew `reuse_growth` is first refitted with
+  // its previous settings, and searches them again only where that refit labels less than this share
+  // of what the previous classifier had not seen right (positives or negatives, the rows of the keep
+  // check): the settings still describe the data unless they cannot fit it. 0 = off: growth alone
+  // triggers the search.
   double search_agreement = 0;
   // Each precondition reads whole factors: the classifier is handed the build's factors
   // (ClassifierTakesVariableGroups) and reads every variable of a factor it selects one of. The
@@ -265,11 +266,10 @@ struct PreviousFit {
 
 namespace detail {
 
-// The share of `rows` (at most `cap` of them, drawn from rng) that `p` labels as `label`
-// (probability >= 0.5 for label 1); 1 when there are none.
-template <typename Classifier>
-double agreement(const Precondition<Classifier>& p, const std::vector<SampleSource>& rows, bool label, Index cap,
-                 Rng& rng) {
+// The share of `rows` (at most `cap` of them, drawn from rng) that `p` (a precondition or a
+// classifier) labels as `label` (probability >= 0.5 for label 1); 1 when there are none.
+template <typename Labeller>
+double agreement(const Labeller& p, const std::vector<SampleSource>& rows, bool label, Index cap, Rng& rng) {
   if (rows.empty()) return 1.0;
   const auto pick = sample_without_replacement(static_cast<Index>(rows.size()), cap, rng);
   Points X(rows[0].points->rows(), static_cast<Index>(pick.size()));
@@ -315,16 +315,13 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
     }
   const auto np = static_cast<Index>(pos.size()), nn = static_cast<Index>(neg.size());
   if (neg.empty()) return Precondition<Classifier>::always(np);
-  // How well the previous classifier labels what it has not seen, positives and negatives (1 and 1
-  // when nothing asks: no keep check, no search trigger, or nothing continued).
-  double agree_pos = 1, agree_neg = 1;
+  // What the previous classifier has not seen: rows moved in or new (positives); new infeasible
+  // starts, and rows new to or moved out of the partition into its siblings (negatives).
   const bool checked = previous && previous->classifier() && previous_fit.partition;
+  std::vector<SampleSource> unseen_pos, unseen_neg;
   if (checked && (config.keep_agreement > 0 || config.search_agreement > 0)) {
-    // What the previous classifier has not seen: rows moved in or new (positives); new infeasible
-    // starts, and rows new to or moved out of the partition into its siblings (negatives).
     const auto before = previous_fit.partition->rows();
     const auto was_here = [&](Index r) { return std::binary_search(before.begin(), before.end(), r); };
-    std::vector<SampleSource> unseen_pos, unseen_neg;
     for (Index r : part.rows())
       if (!was_here(r)) unseen_pos.push_back({&starts, r});
     for (Index r : initiation.rows_of(part.option))
@@ -334,16 +331,13 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
         if (&other != &part)
           for (Index r : other.rows())
             if (r >= previous_fit.transitions || was_here(r)) unseen_neg.push_back({&starts, r});
-    const double need = config.keep_agreement;
-    agree_pos = detail::agreement(*previous, unseen_pos, true, config.keep_check_rows, rng);
-    // (The keep check alone asks about the negatives only when the positives passed.)
-    if (config.search_agreement > 0 || (need > 0 && agree_pos >= need))
-      agree_neg = detail::agreement(*previous, unseen_neg, false, config.keep_check_rows, rng);
-    if (need > 0 && agree_pos >= need && agree_neg >= need) {
-      Precondition<Classifier> kept = *previous;
-      kept.set_kept();
-      return kept;
-    }
+  }
+  const double need = config.keep_agreement;
+  if (checked && need > 0 && detail::agreement(*previous, unseen_pos, true, config.keep_check_rows, rng) >= need &&
+      detail::agreement(*previous, unseen_neg, false, config.keep_check_rows, rng) >= need) {
+    Precondition<Classifier> kept = *previous;
+    kept.set_kept();
+    return kept;
   }
   TrainingSet t = make_training_set(pos, neg, config, rng);
   Classifier c = prototype;
@@ -354,9 +348,9 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
       return static_cast<double>(np) <= g * static_cast<double>(previous->searched_positives()) &&
              static_cast<double>(nn) <= g * static_cast<double>(previous->searched_negatives());
     };
-    const bool still_fits = config.search_agreement > 0 && checked && agree_pos >= config.search_agreement &&
-                            agree_neg >= config.search_agreement;
-    reused = config.reuse_growth > 0 && previous && previous->classifier() && (still_fits || within_growth());
+    const bool outgrown = config.reuse_growth > 0 && previous && previous->classifier() && !within_growth();
+    reused = config.reuse_growth > 0 && previous && previous->classifier() &&
+             (!outgrown || (config.search_agreement > 0 && checked));
     if (reused) {
       if constexpr (ClassifierReusesCalibration<Classifier>) {
         if (config.reuse_sigmoid) c.fit_with(previous->classifier()->calibrated_settings(), t.X, t.y, rng);
@@ -364,6 +358,13 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
       } else {
         c.fit_with(previous->classifier()->settings(), t.X, t.y, rng);
       }
+    }
+    // Outgrown (search_agreement): the refit stands only if it labels the new data right; else search.
+    if (reused && outgrown &&
+        (detail::agreement(c, unseen_pos, true, config.keep_check_rows, rng) < config.search_agreement ||
+         detail::agreement(c, unseen_neg, false, config.keep_check_rows, rng) < config.search_agreement)) {
+      reused = false;
+      c = prototype;
     }
   }
   if (!reused) c.fit(t.X, t.y, rng);
