@@ -108,8 +108,9 @@ class RuleOptions {
           "positives and of the new negatives right (0 = off, refit every build)")
         ->check(CLI::Range(0.0, 1.0));
     value("--search-agreement", rules.search_agreement, ref.search_agreement,
-          "with --reuse-settings, a precondition whose data outgrew it searches again only where the previous "
-          "classifier labels less than this share of the new positives or negatives right (0 = off: growth alone)")
+          "with --reuse-settings, a precondition whose data outgrew it is refitted with its settings first and "
+          "searches again only where that refit labels less than this share of the new positives or negatives "
+          "right (0 = off: growth alone)")
         ->check(CLI::Range(0.0, 1.0));
     flag("--whole-factors", rules.whole_factors, ref.whole_factors,
          "a precondition reads every variable of each factor it selects a variable of");
