@@ -330,6 +330,24 @@ TEST_CASE("reuse: with search_agreement, outgrown settings are searched again on
     CHECK(reused.probability(dpa::State::Constant(2, 0.45)) == 1.0);  // the new starts at x = 0.3-0.49
     CHECK(reused.classifier()->d == 0);
   }
+  SECTION("a loose match (rows regrouped) is refitted under the check and never kept") {
+    // New data between the old points: the old classifier labels all of it right.
+    for (int k = 0; k < 19; ++k) add_start_2d(t, 0.005 + 0.01 * k, 0.4), add_infeasible_2d(init, 0.605 + 0.01 * k, 0.6);
+    auto c = config;
+    c.search_agreement = 0.9;
+    c.keep_agreement = 0.5;  // the old classifier labels the new data right: a continued match would be kept
+    std::vector<Index> rows(static_cast<std::size_t>(t.size()));
+    for (Index k = 0; k < t.size(); ++k) rows[static_cast<std::size_t>(k)] = k;
+    const std::vector<Partition> now{partition_of(0, rows)};
+    dpa::Rng r(2), r2(2);
+    const auto continued = learn_precondition(t, init, now, 0, AxisThreshold{}, c, r, {&before, &old_part[0], 20, 20});
+    CHECK(continued.kept());
+    const auto loose =
+        learn_precondition(t, init, now, 0, AxisThreshold{}, c, r2, {&before, &old_part[0], 20, 20, true});
+    CHECK_FALSE(loose.kept());
+    CHECK(loose.reused_settings());
+    CHECK(loose.positives() == 39);
+  }
   SECTION("new data that only y separates: the old variable cannot fit it, so a search") {
     // New starts at y = 0.1 and new infeasible states at y = 0.9, both across the whole x range.
     for (int k = 0; k < 20; ++k) add_start_2d(t, 0.05 * k, 0.1), add_infeasible_2d(init, 0.05 * k, 0.9);
@@ -352,6 +370,9 @@ TEST_CASE("reuse: keep_agreement is checked", "[abstraction][reuse]") {
   CHECK_THROWS_WITH(dpa::Abstraction(search), Catch::Contains("search_agreement 1.5"));
   search.precondition.search_agreement = 0.9;
   CHECK_THROWS_WITH(dpa::Abstraction(search), Catch::Contains("search_agreement needs reuse_growth"));
+  search.precondition.reuse_growth = 0.25;
+  search.precondition.search_overlap = 0;
+  CHECK_THROWS_WITH(dpa::Abstraction(search), Catch::Contains("search_overlap 0"));
 }
 
 }  // namespace test_reuse

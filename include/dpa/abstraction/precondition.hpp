@@ -58,6 +58,10 @@ struct PreconditionConfig {
   // check): the settings still describe the data unless they cannot fit it. 0 = off: growth alone
   // triggers the search.
   double search_agreement = 0;
+  // With search_agreement, a partition that continues none of the previous build's (its rows regrouped)
+  // still takes the settings of the one sharing at least this share of its old rows and of that one's
+  // rows (continued_partition), subject to the same refit check; it is never kept unchanged.
+  double search_overlap = 0.5;
   // Each precondition reads whole factors: the classifier is handed the build's factors
   // (ClassifierTakesVariableGroups) and reads every variable of a factor it selects one of. The
   // symbols a precondition is grounded in are over whole factors anyway. Off: the reference, whose
@@ -77,6 +81,8 @@ inline void check_precondition_config(const PreconditionConfig& c) {
     fail("PreconditionConfig: keep_check_rows {} must be >= 1 with keep_agreement", c.keep_check_rows);
   if (!(c.search_agreement >= 0 && c.search_agreement <= 1))
     fail("PreconditionConfig: search_agreement {} must be in [0, 1]", c.search_agreement);
+  if (!(c.search_overlap > 0 && c.search_overlap <= 1))
+    fail("PreconditionConfig: search_overlap {} must be in (0, 1]", c.search_overlap);
   if (c.search_agreement > 0 && !(c.reuse_growth > 0))
     fail("PreconditionConfig: search_agreement needs reuse_growth > 0 (nothing is reused without it)");
   if (c.search_agreement > 0 && c.keep_check_rows < 1)
@@ -262,6 +268,7 @@ struct PreviousFit {
   const Precondition<Classifier>* precondition = nullptr;
   const Partition* partition = nullptr;
   Index transitions = 0, initiation = 0;
+  bool loose = false;  // matched by search_overlap only: refitted under the check, never kept
 };
 
 namespace detail {
@@ -333,7 +340,8 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
             if (r >= previous_fit.transitions || was_here(r)) unseen_neg.push_back({&starts, r});
   }
   const double need = config.keep_agreement;
-  if (checked && need > 0 && detail::agreement(*previous, unseen_pos, true, config.keep_check_rows, rng) >= need &&
+  if (checked && !previous_fit.loose && need > 0 &&
+      detail::agreement(*previous, unseen_pos, true, config.keep_check_rows, rng) >= need &&
       detail::agreement(*previous, unseen_neg, false, config.keep_check_rows, rng) >= need) {
     Precondition<Classifier> kept = *previous;
     kept.set_kept();
@@ -348,7 +356,8 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
       return static_cast<double>(np) <= g * static_cast<double>(previous->searched_positives()) &&
              static_cast<double>(nn) <= g * static_cast<double>(previous->searched_negatives());
     };
-    const bool outgrown = config.reuse_growth > 0 && previous && previous->classifier() && !within_growth();
+    const bool outgrown =
+        config.reuse_growth > 0 && previous && previous->classifier() && (previous_fit.loose || !within_growth());
     reused = config.reuse_growth > 0 && previous && previous->classifier() &&
              (!outgrown || (config.search_agreement > 0 && checked));
     if (reused) {
