@@ -8,7 +8,7 @@
 // (settings reuse, and the preconditions kept where they label A of the new data right: --keep A,
 // by default the programs' 0.99; --keep 0 refits every changed partition; a partition searches its
 // settings again once its data grew by G since the last search, by default the programs' 0.25, and with
-// --search S only where its previous classifier labels less than S of the new data right), each chain
+// --search S only where a refit with its previous settings labels less than S of the new data right), each chain
 // in a process of its own, and prints the two build times side by side with the peak memory of each
 // process, and each model's prequential fidelity: scored on the next cycle's new data, as the loop does.
 #include <sys/resource.h>
