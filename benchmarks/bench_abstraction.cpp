@@ -2,13 +2,12 @@
 // effects, preconditions and the whole build, each with 1 and 2 OpenMP threads. The build reports
 // its per-stage wall times as counters (seconds).
 //
-// `bench_abstraction --chain DIR [--threads N] [--keep A] [--reuse G] [--search S]`: the chain of one run's builds instead. DIR
+// `bench_abstraction --chain DIR [--threads N] [--keep A] [--reuse G]`: the chain of one run's builds instead. DIR
 // holds `treasure_game run --save-data`'s transitions.csv, initiation.csv and cycles.csv; for every
 // cycle's prefix of the data it builds the model from scratch and from the previous cycle's model
 // (settings reuse, and the preconditions kept where they label A of the new data right: --keep A,
 // by default the programs' 0.99; --keep 0 refits every changed partition; a partition searches its
-// settings again once its data grew by G since the last search, by default the programs' 0.25, and with
-// --search S only where a refit with its previous settings labels less than S of the new data right), each chain
+// settings again once its data grew by G since the last search, by default the programs' 0.25), each chain
 // in a process of its own, and prints the two build times side by side with the peak memory of each
 // process, and each model's prequential fidelity: scored on the next cycle's new data, as the loop does.
 #include <sys/resource.h>
@@ -117,10 +116,10 @@ void BM_Build(benchmark::State& state) {
 }
 BENCHMARK(BM_Build)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 
-// The chain's settings: --threads, --keep, --reuse and --search (defaults: the programs').
+// The chain's settings: --threads, --keep and --reuse (defaults: the programs').
 struct ChainSettings {
   int threads = 2;
-  double keep = 0, reuse = 0, search = 0;
+  double keep = 0, reuse = 0;
 };
 
 // The programs' model rules (the recommended presets), which the loop's builds use, with the
@@ -130,7 +129,6 @@ dpa::Abstraction chain_abstraction(const ChainSettings& s) {
   config.threads = s.threads;
   config.precondition.keep_agreement = s.keep;
   config.precondition.reuse_growth = s.reuse;
-  config.precondition.search_agreement = s.search;
   return dpa::Abstraction(config, dpa::learn::PreconditionSvm(dpa::learn::PreconditionSvmConfig::recommended()));
 }
 
@@ -271,8 +269,8 @@ struct PooledFidelity {
 int chain_main(const std::filesystem::path& dir, const ChainSettings& settings) {
   const auto data = dpa::csv::read_dataset(dir / "transitions.csv", dir / "initiation.csv");
   const auto cycles = read_cycles(dir / "cycles.csv");
-  fmt::print("chain of {} builds on {} ({} threads, keep {}, reuse {}, search {}): from scratch, then incremental\n",
-             cycles.size(), dir.string(), settings.threads, settings.keep, settings.reuse, settings.search);
+  fmt::print("chain of {} builds on {} ({} threads, keep {}, reuse {}): from scratch, then incremental\n",
+             cycles.size(), dir.string(), settings.threads, settings.keep, settings.reuse);
   const auto scratch = run_chain(data, cycles, false, settings);
   const auto incremental = run_chain(data, cycles, true, settings);
   // Per incremental build also where its time went: the refitted and the searched preconditions (their
@@ -318,8 +316,7 @@ int main(int argc, char** argv) {
       }
       // The programs' defaults; each value must parse whole and lie in its range.
       const auto& recommended = dpa::AbstractionConfig::recommended().precondition;
-      double threads = 2, keep = recommended.keep_agreement, reuse = recommended.reuse_growth,
-             search = recommended.search_agreement;
+      double threads = 2, keep = recommended.keep_agreement, reuse = recommended.reuse_growth;
       auto number = [&](int j, const char* name, double lo, double hi, double& out) {
         if (std::strcmp(argv[j], name) != 0) return true;
         char* end = nullptr;
@@ -332,14 +329,14 @@ int main(int argc, char** argv) {
       };
       for (int j = 1; j + 1 < argc; ++j)
         if (!number(j, "--threads", 1, 256, threads) || !number(j, "--keep", 0, 1, keep) ||
-            !number(j, "--reuse", 0, 1e9, reuse) || !number(j, "--search", 0, 1, search))
+            !number(j, "--reuse", 0, 1e9, reuse))
           return 2;
       if (threads != static_cast<double>(static_cast<int>(threads))) {
         std::fprintf(stderr, "bench_abstraction: --threads %g: expected a whole number\n", threads);
         return 2;
       }
       try {
-        return chain_main(argv[k + 1], {static_cast<int>(threads), keep, reuse, search});
+        return chain_main(argv[k + 1], {static_cast<int>(threads), keep, reuse});
       } catch (const std::exception& e) {
         std::fprintf(stderr, "bench_abstraction: %s\n", e.what());
         return 1;

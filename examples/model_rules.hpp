@@ -30,7 +30,6 @@ struct ModelRules {
   double reuse_settings = 0;       // PreconditionConfig::reuse_growth (0 = off: every build searches)
   bool reuse_sigmoid = false;      // PreconditionConfig::reuse_sigmoid
   double keep_agreement = 0;       // PreconditionConfig::keep_agreement (0 = off: refit every build)
-  double search_agreement = 0;     // PreconditionConfig::search_agreement (0 = off: growth alone searches)
   bool whole_factors = false;      // PreconditionConfig::whole_factors
   double interchangeable = 0;      // SymbolConfig::interchangeable_tolerance (0 = off)
 
@@ -45,7 +44,6 @@ struct ModelRules {
         reuse_settings(c.precondition.reuse_growth),
         reuse_sigmoid(c.precondition.reuse_sigmoid),
         keep_agreement(c.precondition.keep_agreement),
-        search_agreement(c.precondition.search_agreement),
         whole_factors(c.precondition.whole_factors),
         interchangeable(c.symbols.interchangeable_tolerance) {}
 
@@ -66,7 +64,6 @@ struct ModelRules {
     config.precondition.reuse_growth = reuse_settings;
     config.precondition.reuse_sigmoid = reuse_sigmoid;
     config.precondition.keep_agreement = keep_agreement;
-    config.precondition.search_agreement = search_agreement;
     config.precondition.whole_factors = whole_factors;
     config.symbols.interchangeable_tolerance = interchangeable;
     svm.resolve_conflicts = resolve_conflicts;
@@ -106,11 +103,6 @@ class RuleOptions {
     value("--keep-preconditions", rules.keep_agreement, ref.keep_agreement,
           "keep the previous build's precondition unchanged where it labels at least this share of the new "
           "positives and of the new negatives right (0 = off, refit every build)")
-        ->check(CLI::Range(0.0, 1.0));
-    value("--search-agreement", rules.search_agreement, ref.search_agreement,
-          "with --reuse-settings, a precondition whose data outgrew it is refitted with its settings first and "
-          "searches again only where that refit labels less than this share of the new positives or negatives "
-          "right (0 = off: growth alone)")
         ->check(CLI::Range(0.0, 1.0));
     flag("--whole-factors", rules.whole_factors, ref.whole_factors,
          "a precondition reads every variable of each factor it selects a variable of");

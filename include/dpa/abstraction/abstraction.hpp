@@ -511,20 +511,11 @@ public:
         const auto [first, last] = same_option[k];
         Rng r = task_rng(seed, Stage::precondition, static_cast<std::uint64_t>(i));
         PreviousFit<Classifier> before;
-        if (previous) {
-          const auto& pc = config_.precondition;
-          bool loose = false;
-          auto j = continued_partition(m.partitions_[k], previous->partitions_, previous->transitions_seen_,
-                                       pc.reuse_overlap);
-          if (!j && pc.search_agreement > 0 && pc.search_overlap < pc.reuse_overlap) {
-            j = continued_partition(m.partitions_[k], previous->partitions_, previous->transitions_seen_,
-                                    pc.search_overlap);
-            loose = j.has_value();
-          }
-          if (j)
+        if (previous)
+          if (auto j = continued_partition(m.partitions_[k], previous->partitions_, previous->transitions_seen_,
+                                           config_.precondition.reuse_overlap))
             before = {&previous->preconditions_[*j], &previous->partitions_[*j], previous->transitions_seen_,
-                      previous->initiation_seen_, loose};
-        }
+                      previous->initiation_seen_};
         const Stopwatch task;
         with_context(m.partitions_[k], "precondition", [&] {
           m.preconditions_[k] = learn_precondition(

@@ -52,16 +52,6 @@ struct PreconditionConfig {
   // are checked, drawn from the partition's stream.
   double keep_agreement = 0;
   Index keep_check_rows = 2000;
-  // With settings reuse, a continued partition whose data outgrew `reuse_growth` is first refitted with
-  // its previous settings, and searches them again only where that refit labels less than this share
-  // of what the previous classifier had not seen right (positives or negatives, the rows of the keep
-  // check): the settings still describe the data unless they cannot fit it. 0 = off: growth alone
-  // triggers the search.
-  double search_agreement = 0;
-  // With search_agreement, a partition that continues none of the previous build's (its rows regrouped)
-  // still takes the settings of the one sharing at least this share of its old rows and of that one's
-  // rows (continued_partition), subject to the same refit check; it is never kept unchanged.
-  double search_overlap = 0.5;
   // Each precondition reads whole factors: the classifier is handed the build's factors
   // (ClassifierTakesVariableGroups) and reads every variable of a factor it selects one of. The
   // symbols a precondition is grounded in are over whole factors anyway. Off: the reference, whose
@@ -79,14 +69,6 @@ inline void check_precondition_config(const PreconditionConfig& c) {
     fail("PreconditionConfig: keep_agreement {} must be in [0, 1]", c.keep_agreement);
   if (c.keep_agreement > 0 && c.keep_check_rows < 1)
     fail("PreconditionConfig: keep_check_rows {} must be >= 1 with keep_agreement", c.keep_check_rows);
-  if (!(c.search_agreement >= 0 && c.search_agreement <= 1))
-    fail("PreconditionConfig: search_agreement {} must be in [0, 1]", c.search_agreement);
-  if (!(c.search_overlap > 0 && c.search_overlap <= 1))
-    fail("PreconditionConfig: search_overlap {} must be in (0, 1]", c.search_overlap);
-  if (c.search_agreement > 0 && !(c.reuse_growth > 0))
-    fail("PreconditionConfig: search_agreement needs reuse_growth > 0 (nothing is reused without it)");
-  if (c.search_agreement > 0 && c.keep_check_rows < 1)
-    fail("PreconditionConfig: keep_check_rows {} must be >= 1 with search_agreement", c.keep_check_rows);
   if (c.reuse_sigmoid && !(c.reuse_growth > 0))
     fail("PreconditionConfig: reuse_sigmoid needs reuse_growth > 0 (nothing is reused without it)");
 }
@@ -268,15 +250,15 @@ struct PreviousFit {
   const Precondition<Classifier>* precondition = nullptr;
   const Partition* partition = nullptr;
   Index transitions = 0, initiation = 0;
-  bool loose = false;  // matched by search_overlap only: refitted under the check, never kept
 };
 
 namespace detail {
 
-// The share of `rows` (at most `cap` of them, drawn from rng) that `p` (a precondition or a
-// classifier) labels as `label` (probability >= 0.5 for label 1); 1 when there are none.
-template <typename Labeller>
-double agreement(const Labeller& p, const std::vector<SampleSource>& rows, bool label, Index cap, Rng& rng) {
+// The share of `rows` (at most `cap` of them, drawn from rng) that `p` labels as `label`
+// (probability >= 0.5 for label 1); 1 when there are none.
+template <typename Classifier>
+double agreement(const Precondition<Classifier>& p, const std::vector<SampleSource>& rows, bool label, Index cap,
+                 Rng& rng) {
   if (rows.empty()) return 1.0;
   const auto pick = sample_without_replacement(static_cast<Index>(rows.size()), cap, rng);
   Points X(rows[0].points->rows(), static_cast<Index>(pick.size()));
@@ -322,13 +304,12 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
     }
   const auto np = static_cast<Index>(pos.size()), nn = static_cast<Index>(neg.size());
   if (neg.empty()) return Precondition<Classifier>::always(np);
-  // What the previous classifier has not seen: rows moved in or new (positives); new infeasible
-  // starts, and rows new to or moved out of the partition into its siblings (negatives).
-  const bool checked = previous && previous->classifier() && previous_fit.partition;
-  std::vector<SampleSource> unseen_pos, unseen_neg;
-  if (checked && (config.keep_agreement > 0 || config.search_agreement > 0)) {
+  if (config.keep_agreement > 0 && previous && previous->classifier() && previous_fit.partition) {
+    // What the previous classifier has not seen: rows moved in or new (positives); new infeasible
+    // starts, and rows new to or moved out of the partition into its siblings (negatives).
     const auto before = previous_fit.partition->rows();
     const auto was_here = [&](Index r) { return std::binary_search(before.begin(), before.end(), r); };
+    std::vector<SampleSource> unseen_pos, unseen_neg;
     for (Index r : part.rows())
       if (!was_here(r)) unseen_pos.push_back({&starts, r});
     for (Index r : initiation.rows_of(part.option))
@@ -338,28 +319,22 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
         if (&other != &part)
           for (Index r : other.rows())
             if (r >= previous_fit.transitions || was_here(r)) unseen_neg.push_back({&starts, r});
-  }
-  const double need = config.keep_agreement;
-  if (checked && !previous_fit.loose && need > 0 &&
-      detail::agreement(*previous, unseen_pos, true, config.keep_check_rows, rng) >= need &&
-      detail::agreement(*previous, unseen_neg, false, config.keep_check_rows, rng) >= need) {
-    Precondition<Classifier> kept = *previous;
-    kept.set_kept();
-    return kept;
+    const double need = config.keep_agreement;
+    if (detail::agreement(*previous, unseen_pos, true, config.keep_check_rows, rng) >= need &&
+        detail::agreement(*previous, unseen_neg, false, config.keep_check_rows, rng) >= need) {
+      Precondition<Classifier> kept = *previous;
+      kept.set_kept();
+      return kept;
+    }
   }
   TrainingSet t = make_training_set(pos, neg, config, rng);
   Classifier c = prototype;
   bool reused = false;
   if constexpr (ClassifierReusesSettings<Classifier>) {
     const double g = 1 + config.reuse_growth;
-    const auto within_growth = [&] {
-      return static_cast<double>(np) <= g * static_cast<double>(previous->searched_positives()) &&
-             static_cast<double>(nn) <= g * static_cast<double>(previous->searched_negatives());
-    };
-    const bool outgrown =
-        config.reuse_growth > 0 && previous && previous->classifier() && (previous_fit.loose || !within_growth());
     reused = config.reuse_growth > 0 && previous && previous->classifier() &&
-             (!outgrown || (config.search_agreement > 0 && checked));
+             static_cast<double>(np) <= g * static_cast<double>(previous->searched_positives()) &&
+             static_cast<double>(nn) <= g * static_cast<double>(previous->searched_negatives());
     if (reused) {
       if constexpr (ClassifierReusesCalibration<Classifier>) {
         if (config.reuse_sigmoid) c.fit_with(previous->classifier()->calibrated_settings(), t.X, t.y, rng);
@@ -367,13 +342,6 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
       } else {
         c.fit_with(previous->classifier()->settings(), t.X, t.y, rng);
       }
-    }
-    // Outgrown (search_agreement): the refit stands only if it labels the new data right; else search.
-    if (reused && outgrown &&
-        (detail::agreement(c, unseen_pos, true, config.keep_check_rows, rng) < config.search_agreement ||
-         detail::agreement(c, unseen_neg, false, config.keep_check_rows, rng) < config.search_agreement)) {
-      reused = false;
-      c = prototype;
     }
   }
   if (!reused) c.fit(t.X, t.y, rng);
