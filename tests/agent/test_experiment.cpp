@@ -157,7 +157,9 @@ TEST_CASE("An interrupted and resumed experiment writes the same results as one 
   }
 
   // Ctrl-C during a cycle: the runner stops after the cycles in progress and keeps every row so far.
-  auto first = run_grid(g, FakeTrial{.raise_sigint_at_cycle = 2}, {.out = resumed.path, .threads = 2});
+  // One thread, so that the interruption leaves runs for the second run to be interrupted in (with two,
+  // the other worker could finish every other run first).
+  auto first = run_grid(g, FakeTrial{.raise_sigint_at_cycle = 2}, {.out = resumed.path, .threads = 1});
   CHECK(first.interrupted);
   CHECK(first.rows_written > 0);
   CHECK(first.rows_written < 72);
