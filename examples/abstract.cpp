@@ -3,7 +3,7 @@
 // mean and spread; operators with partition and probabilities), optionally SVG pictures of symbols.
 //   abstract transitions.csv initiation.csv --out DIR [--seed N] [--threads N]
 //            [--option-names a,b,...] [--domain-name NAME] [--svg DIR] [--svg-vars i,j]
-//            [--reference-rules] [--[no-]resolve-conflicts] [--[no-]require-support] [--joint-support]
+//            [--reference-rules] [--[no-]resolve-conflicts] [--[no-]require-support] [--joint-support] [--observed-support]
 //            [--holdout-episodes N] [--[no-]split-next-options] [--[no-]mutual-symbols] [--[no-]observed-grounding] [--[no-]whole-factors]
 //            [--interchangeable-symbols T]
 //            [--previous T.csv I.csv [--reuse-settings G]]

@@ -24,6 +24,7 @@ struct ModelRules {
   bool resolve_conflicts = false;  // PreconditionSvmConfig::resolve_conflicts
   bool require_support = false;    // GroundingConfig::require_support
   bool joint_support = false;      // GroundingConfig::require_joint_support
+  bool observed_support = false;   // GroundingConfig::support_by_observation
   bool mutual_symbols = false;     // SymbolConfig::identity = mutual_coverage (off: mean_and_range)
   bool observed_grounding = false; // GroundingConfig::evidence_rows = 2 (off: 0)
   bool split_next_options = false; // PartitionConfig::split_next_options
@@ -38,6 +39,7 @@ struct ModelRules {
       : resolve_conflicts(svm.resolve_conflicts),
         require_support(c.grounding.require_support),
         joint_support(c.grounding.require_joint_support),
+        observed_support(c.grounding.support_by_observation),
         mutual_symbols(c.symbols.identity == dpa::abstraction::SymbolIdentity::mutual_coverage),
         observed_grounding(c.grounding.evidence_rows > 0),
         split_next_options(c.partition.split_next_options),
@@ -57,6 +59,7 @@ struct ModelRules {
   void apply(dpa::AbstractionConfig& config, dpa::learn::PreconditionSvmConfig& svm) const {
     config.grounding.require_support = require_support;
     config.grounding.require_joint_support = joint_support;
+    config.grounding.support_by_observation = observed_support;
     config.symbols.identity =
         mutual_symbols ? dpa::abstraction::SymbolIdentity::mutual_coverage : dpa::abstraction::SymbolIdentity::mean_and_range;
     config.grounding.evidence_rows = observed_grounding ? dpa::AbstractionConfig::recommended().grounding.evidence_rows : 0;
@@ -86,6 +89,9 @@ class RuleOptions {
          "a precondition (or goal) symbol must hold in one of its partition's (goal's) own states");
     flag("--joint-support", rules.joint_support, ref.joint_support,
          "with --require-support, a precondition (or goal) must hold as a whole in one of those states");
+    flag("--observed-support", rules.observed_support, ref.observed_support,
+         "with --require-support, a precondition (or goal) symbol must be the one observed in one of those states "
+         "(the most likely that holds there), not merely hold there");
     flag("--mutual-symbols", rules.mutual_symbols, ref.mutual_symbols,
          "two candidate symbols are one when each holds on half the other's samples, fitted on the rows of both "
          "(off: the reference's "

@@ -103,13 +103,14 @@ struct Protocol {
     // The opt-in rules are named only when on. Grids measured before the goal-state translation
     // existed have no goal_states entry, so they are not resumed with it (their cycles had none).
     return fmt::format("dpa_eps={} dpa_steps={} d_eps={} d_steps={} check_runs={} replan_runs={} target_attempts={} "
-                       "sigma={}{} planner=astar-hmax-most-likely{}{}{}{}{}{}{}{}{}{}{}{}{}{}",
+                       "sigma={}{} planner=astar-hmax-most-likely{}{}{}{}{}{}{}{}{}{}{}{}{}{}{}",
                        dpa_eps, dpa_steps > 0 ? std::to_string(dpa_steps) : "paper", d_eps, d_steps, check_runs,
                        replan_runs, target_attempts, sigma,
                        novelty ? fmt::format(" novelty_width={}", novelty_width) : "",
                        model.resolve_conflicts ? " resolve_conflicts" : "",
                        model.require_support ? " require_support" : "",
                        model.joint_support ? " joint_support" : "",
+                       model.observed_support ? " observed_support" : "",
                        goal_states > 0 ? fmt::format(" goal_states={}", goal_states) : "",
                        narrow_goal ? " narrow_goal" : "", producible_targets ? " producible_targets" : "",
                        model.mutual_symbols ? " mutual_symbols" : "", model.observed_grounding ? " observed_grounding" : "",

@@ -250,6 +250,88 @@ TEST_CASE("grounding: a symbol that holds in no context state is not a candidate
   CHECK(between_stats.unsupported == 0);
 }
 
+TEST_CASE("grounding: with support by observation, a symbol must be the one observed in a context state",
+          "[abstraction][grounding]") {
+  SymbolConfig config;
+  config.mean_gap = 0.001;  // two symbols 0.004 apart stay two
+  Vocabulary<Kde> v;
+  FactorSet f(2, std::vector<Mask>{{0}, {1}});
+  v.add(symbol(0, {0}, {0.300}, 1, 0.002), config);  // 0: the floor
+  v.add(symbol(0, {0}, {0.304}, 2, 0.002), config);  // 1: a few pixels off it
+  REQUIRE(v.size() == 2);
+  auto scorer = [](const Points& X) { return Eigen::VectorXd::Constant(X.cols(), 0.99).eval(); };
+  // The option ran from x = 0.2995, 0.300 and 0.3015 (on the floor): symbol 1 holds at 0.3015, but
+  // symbol 0 is more likely there, so the model observes 0 in every start.
+  Points context(2, 3);
+  context << 0.2995, 0.300, 0.3015, 0.5, 0.5, 0.5;
+  REQUIRE(v[1].holds(context.col(2)));
+  REQUIRE(v[0].log_density(context.col(2)) > v[1].log_density(context.col(2)));
+  const std::vector<int> factors{0};
+  dpa::abstraction::GroundingConfig g;
+  g.require_support = true;
+  CHECK(dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g).size() == 2);
+  g.support_by_observation = true;
+  dpa::abstraction::GroundingStats stats;
+  const auto found = dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g, &stats);
+  REQUIRE(found.size() == 1);
+  CHECK(found[0].symbols == std::vector<int>{0});
+  CHECK(stats.unsupported == 1);
+  // Starts off the floor (x = 0.304) observe symbol 1: then it is the one supported.
+  Points off(2, 1);
+  off << 0.304, 0.5;
+  const auto moved = dpa::abstraction::find_conjunctions(scorer, factors, f, v, off, g.low_threshold, g);
+  REQUIRE(moved.size() == 1);
+  CHECK(moved[0].symbols == std::vector<int>{1});
+  g.require_support = false;
+  CHECK_THROWS_WITH(dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g),
+                    Catch::Contains("support_by_observation needs require_support"));
+}
+
+TEST_CASE("grounding: with support by observation, a start symbol keeps the density-floor test",
+          "[abstraction][grounding]") {
+  // The reset's noisy positions give a broad start symbol; an option that ends at the reset position
+  // gives a narrow one at the same place, which is then what every state there is observed as. The
+  // problem's initial state asserts the start symbol, so the actions from it must stay.
+  SymbolConfig config;
+  config.mean_gap = 0.0005;  // keep the two apart whatever the identity rule
+  Vocabulary<Kde> v;
+  FactorSet f(2, std::vector<Mask>{{0}, {1}});
+  v.add(symbol(0, {0}, {0.300}, 1, 0.01), config, true);  // 0: the start symbol, broad
+  v.add(symbol(0, {0}, {0.301}, 2, 0.002), config);       // 1: an option's end at the reset position
+  v.add(symbol(0, {0}, {0.330}, 3, 0.002), config);       // 2: a place nearby that the option never ran from
+  REQUIRE(v.size() == 3);
+  REQUIRE(v[0].is_start());
+  auto scorer = [](const Points& X) { return Eigen::VectorXd::Constant(X.cols(), 0.99).eval(); };
+  Points context(2, 3);
+  context << 0.300, 0.301, 0.302, 0.5, 0.5, 0.5;
+  for (dpa::Index c = 0; c < context.cols(); ++c) {
+    REQUIRE(v[0].holds(context.col(c)));
+    REQUIRE(v[1].log_density(context.col(c)) > v[0].log_density(context.col(c)));
+  }
+  const std::vector<int> factors{0};
+  dpa::abstraction::GroundingConfig g;
+  g.require_support = true;
+  g.support_by_observation = true;
+  dpa::abstraction::GroundingStats stats;
+  auto found = dpa::abstraction::find_conjunctions(scorer, factors, f, v, context, g.low_threshold, g, &stats);
+  std::vector<std::vector<int>> got;
+  for (const auto& c : found) got.push_back(c.symbols);
+  std::sort(got.begin(), got.end());
+  CHECK(got == std::vector<std::vector<int>>{{0}, {1}});
+  CHECK(stats.unsupported == 1);  // symbol 2
+
+  // The same broad symbol as an effect symbol is never observed there, so it loses its support.
+  Vocabulary<Kde> plain;
+  plain.add(symbol(0, {0}, {0.300}, 1, 0.01), config);
+  plain.add(symbol(0, {0}, {0.301}, 2, 0.002), config);
+  plain.add(symbol(0, {0}, {0.330}, 3, 0.002), config);
+  dpa::abstraction::GroundingStats plain_stats;
+  found = dpa::abstraction::find_conjunctions(scorer, factors, f, plain, context, g.low_threshold, g, &plain_stats);
+  REQUIRE(found.size() == 1);
+  CHECK(found[0].symbols == std::vector<int>{1});
+  CHECK(plain_stats.unsupported == 2);
+}
+
 TEST_CASE("grounding: with joint support, a conjunction must hold as a whole in one context state",
           "[abstraction][grounding]") {
   const SymbolConfig config;

@@ -394,6 +394,8 @@ public:
       fail("AbstractionConfig: grounding.evidence_rows {} must be >= 0", config_.grounding.evidence_rows);
     if (config_.grounding.require_joint_support && !config_.grounding.require_support)
       fail("AbstractionConfig: grounding.require_joint_support needs grounding.require_support");
+    if (config_.grounding.support_by_observation && !config_.grounding.require_support)
+      fail("AbstractionConfig: grounding.support_by_observation needs grounding.require_support");
   }
 
   const AbstractionConfig& config() const { return config_; }

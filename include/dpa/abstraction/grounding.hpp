@@ -20,6 +20,7 @@
 
 #include "dpa/abstraction/common.hpp"
 #include "dpa/abstraction/factors.hpp"
+#include "dpa/abstraction/observation.hpp"
 #include "dpa/abstraction/product_scoring.hpp"
 #include "dpa/abstraction/symbols.hpp"
 #include "dpa/core/error.hpp"
@@ -47,6 +48,14 @@ struct GroundingConfig {
   // combination the option may never have started from. Off by default: the reference trusts the
   // classifier's product of symbols.
   bool require_joint_support = false;
+  // Support by observation (needs require_support): a candidate symbol is supported only where it is
+  // the symbol observed in a context state (the most likely that holds on its factor, the observation
+  // the agent plans from), not wherever its density clears its floor. Two symbols a few pixels apart
+  // both hold on the states between them, and a precondition then names the one its partition never
+  // started in, with the partition's outcome as if certain. Start symbols keep the density-floor
+  // test: the problem's initial state asserts them wherever the reset puts the agent, while a
+  // narrower symbol at the same place is what is observed there. Off by default: the reference's test.
+  bool support_by_observation = false;
   Index max_combinations = 4096;  // above this product, beam search over factors
   Index beam_width = 64;
   Index batch = 64;  // conjunctions per classifier call
@@ -220,6 +229,11 @@ std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const
 
   if (config.require_joint_support && !config.require_support)
     fail("GroundingConfig: require_joint_support needs require_support");
+  if (config.support_by_observation && !config.require_support)
+    fail("GroundingConfig: support_by_observation needs require_support");
+  // The symbolic state observed in each context state (support_by_observation).
+  const auto seen = config.support_by_observation ? observe_states(vocabulary, factors.size(), context)
+                                                  : std::vector<std::vector<int>>{};
   // (b) pruning: a candidate survives if some pairing with a positive start state scores enough.
   std::vector<std::vector<int>> cand(F);
   // Where each supported candidate holds among the context states (require_joint_support); empty
@@ -230,10 +244,19 @@ std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const
     if (!allowed.empty()) std::erase_if(all, [&](int id) { return !allowed[static_cast<std::size_t>(id)]; });
     stats.candidates += static_cast<Index>(all.size());
     if (config.require_support) {
+      std::vector<int> observed;  // the factor's symbols observed in some context state
+      for (const auto& state : seen) observed.push_back(state[static_cast<std::size_t>(factor_ids[k])]);
       std::vector<int> supported;
       for (int id : all) {
-        auto in = vocabulary[static_cast<std::size_t>(id)].holds_in(context);
-        if (std::find(in.begin(), in.end(), char{1}) != in.end()) {
+        // Where the symbol holds is needed for the density-floor test and for the joint one only.
+        // A start symbol is what the problem's initial state asserts wherever it holds, whatever is
+        // observed there, so it keeps the density-floor test.
+        const bool by_observation = config.support_by_observation && !vocabulary[static_cast<std::size_t>(id)].is_start();
+        const bool need_holds = !by_observation || !holds.empty();
+        auto in = need_holds ? vocabulary[static_cast<std::size_t>(id)].holds_in(context) : std::vector<char>{};
+        const bool support = by_observation ? std::find(observed.begin(), observed.end(), id) != observed.end()
+                                            : std::find(in.begin(), in.end(), char{1}) != in.end();
+        if (support) {
           supported.push_back(id);
           if (!holds.empty()) holds[static_cast<std::size_t>(id)] = std::move(in);
         }
