@@ -64,6 +64,8 @@ if(DPA_BUILD_TESTS)
                      run --domain 1 --strategy DB --reuse-sigmoid --reference-rules --out ${out})
   dpa_expect_refusal("--joint-support without --require-support" "require_joint_support needs grounding.require_support"
                      run --domain 1 --strategy DB --no-require-support --joint-support --out ${out})
+  dpa_expect_refusal("--observed-support without --require-support" "support_by_observation needs grounding.require_support"
+                     run --domain 1 --strategy DB --no-require-support --observed-support --out ${out})
   dpa_expect_refusal("a missing folder to compare" "bad-input/none: does not exist"
                      compare ${dpa_bad_input_out}/none ${dpa_bad_input_out}/none)
   # abstract: --previous without the growth bound it is for.
