@@ -66,6 +66,12 @@ if(DPA_BUILD_TESTS)
                      run --domain 1 --strategy DB --no-require-support --joint-support --out ${out})
   dpa_expect_refusal("--observed-support without --require-support" "support_by_observation needs grounding.require_support"
                      run --domain 1 --strategy DB --no-require-support --observed-support --out ${out})
+  # --no-require-support alone turns the support rule that refines it off too, instead of refusing.
+  add_test(NAME "examples: treasure_game --no-require-support alone also turns --observed-support off"
+           COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game>
+                   "-DARGS=experiment;--out;${out};--print-settings;--no-require-support"
+                   "-DEXPECT=planner=astar-hmax-most-likely resolve_conflicts goal_states=5" -DEXIT=0
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_exit.cmake)
   dpa_expect_refusal("a missing folder to compare" "bad-input/none: does not exist"
                      compare ${dpa_bad_input_out}/none ${dpa_bad_input_out}/none)
   # abstract: --previous without the growth bound it is for.
@@ -82,7 +88,7 @@ if(DPA_BUILD_TESTS)
   # today's defaults, --reference-rules the reference pipeline's.
   add_test(NAME "examples: treasure_game's default rules and novelty babbling are those of the committed grid"
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game>
-                   -DGRID=${CMAKE_CURRENT_SOURCE_DIR}/results/next-options-domains-1-4/grid.txt "-DARGS=--strategies;DB,NB"
+                   -DGRID=${CMAKE_CURRENT_SOURCE_DIR}/results/observed-support-starts-domains-1-2-4/grid.txt "-DARGS=--strategies;DB,NB"
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/expect_settings.cmake)
   add_test(NAME "examples: treasure_game --reference-rules is the reference presets of the committed grid"
            COMMAND ${CMAKE_COMMAND} -DPROGRAM=$<TARGET_FILE:treasure_game>

@@ -89,9 +89,10 @@ class RuleOptions {
          "a precondition (or goal) symbol must hold in one of its partition's (goal's) own states");
     flag("--joint-support", rules.joint_support, ref.joint_support,
          "with --require-support, a precondition (or goal) must hold as a whole in one of those states");
-    flag("--observed-support", rules.observed_support, ref.observed_support,
+    observed_support_ = flag("--observed-support", rules.observed_support, ref.observed_support,
          "with --require-support, a precondition (or goal) symbol must be the one observed in one of those states "
-         "(the most likely that holds there), not merely hold there");
+         "(the most likely that holds there), not merely hold there; a start symbol need only hold there; off "
+         "with --no-require-support unless given");
     flag("--mutual-symbols", rules.mutual_symbols, ref.mutual_symbols,
          "two candidate symbols are one when each holds on half the other's samples, fitted on the rows of both "
          "(off: the reference's "
@@ -154,6 +155,8 @@ class RuleOptions {
     // The sigmoid is kept only for a reused precondition: without the reuse, the default means off
     // (an explicit --reuse-sigmoid without it is refused by the library's check).
     if (!(rules_.reuse_settings > 0) && reuse_sigmoid_->count() == 0) rules_.reuse_sigmoid = false;
+    // Likewise support by observation refines --require-support: without it, off unless given.
+    if (!rules_.require_support && observed_support_->count() == 0) rules_.observed_support = false;
   }
 
  private:
@@ -165,6 +168,7 @@ class RuleOptions {
   ModelRules& rules_;
   bool reference_ = false;
   CLI::Option* reuse_sigmoid_ = nullptr;
+  CLI::Option* observed_support_ = nullptr;
   std::vector<Reset> resets_;
 };
 

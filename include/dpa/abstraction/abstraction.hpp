@@ -67,8 +67,8 @@ struct AbstractionConfig {
   // its declaration says so; reference() keeps those fixes.
   static AbstractionConfig reference() { return {}; }
   // The rules the programs use, which predict the world better and rebuild faster (the evidence is
-  // in examples/results/README.md): a precondition symbol must hold in one of its partition's own
-  // states, an action takes its outcomes from the rows where its precondition was seen, symbols are
+  // in examples/results/README.md): a precondition symbol must be the one observed in one of its
+  // partition's own states (a start symbol: hold there), an action takes its outcomes from the rows where its precondition was seen, symbols are
   // one when each holds on half the other's samples (fitted on the rows of all), outcomes are apart
   // where their ends afford different options, a changed partition keeps its previous precondition
   // where that labels the new data right, or reuses its settings while its data grew by at most a
@@ -76,6 +76,7 @@ struct AbstractionConfig {
   static AbstractionConfig recommended() {
     AbstractionConfig c;
     c.grounding.require_support = true;
+    c.grounding.support_by_observation = true;
     c.grounding.evidence_rows = 2;
     c.symbols.identity = SymbolIdentity::mutual_coverage;
     c.precondition.reuse_growth = 0.25;
