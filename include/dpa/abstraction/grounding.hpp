@@ -248,12 +248,13 @@ std::vector<Conjunction> find_conjunctions(const Scorer& scorer, std::span<const
       for (const auto& state : seen) observed.push_back(state[static_cast<std::size_t>(factor_ids[k])]);
       std::vector<int> supported;
       for (int id : all) {
+        const auto& symbol = vocabulary[static_cast<std::size_t>(id)];
         // Where the symbol holds is needed for the density-floor test and for the joint one only.
         // A start symbol is what the problem's initial state asserts wherever it holds, whatever is
         // observed there, so it keeps the density-floor test.
-        const bool by_observation = config.support_by_observation && !vocabulary[static_cast<std::size_t>(id)].is_start();
+        const bool by_observation = config.support_by_observation && !symbol.is_start();
         const bool need_holds = !by_observation || !holds.empty();
-        auto in = need_holds ? vocabulary[static_cast<std::size_t>(id)].holds_in(context) : std::vector<char>{};
+        auto in = need_holds ? symbol.holds_in(context) : std::vector<char>{};
         const bool support = by_observation ? std::find(observed.begin(), observed.end(), id) != observed.end()
                                             : std::find(in.begin(), in.end(), char{1}) != in.end();
         if (support) {
