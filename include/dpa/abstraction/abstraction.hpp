@@ -68,11 +68,12 @@ struct AbstractionConfig {
   static AbstractionConfig reference() { return {}; }
   // The rules the programs use, which predict the world better and rebuild faster (the evidence is
   // in examples/results/README.md): a precondition symbol must be the one observed in one of its
-  // partition's own states (a start symbol: hold there), an action takes its outcomes from the rows where its precondition was seen, symbols are
-  // one when each holds on half the other's samples (fitted on the rows of all), outcomes are apart
-  // where their ends afford different options, a changed partition keeps its previous precondition
-  // where that labels the new data right, or reuses its settings while its data grew by at most a
-  // quarter, and a precondition reads whole factors. Use it with learn::PreconditionSvmConfig::recommended().
+  // partition's own states (a start symbol: hold there), an action takes its outcomes from the rows
+  // where its precondition was seen, symbols are one when each holds on half the other's samples
+  // (fitted on the rows of all), outcomes are apart where their ends afford different options, a
+  // changed partition keeps its previous precondition where that labels the new data right, or
+  // reuses its settings while its data grew by at most a quarter, and a precondition reads whole
+  // factors. Use it with learn::PreconditionSvmConfig::recommended().
   static AbstractionConfig recommended() {
     AbstractionConfig c;
     c.grounding.require_support = true;
