@@ -257,6 +257,9 @@ int run(int argc, char** argv) {
                  f.precondition_balanced_accuracy(), f.precondition_recall(), f.precondition_specificity(),
                  f.initiation_rows, f.effect_top1_accuracy(), f.effect_mean_log_probability(), f.transitions_grounded,
                  f.transitions, f.impossible);
+      fmt::print("  feasible rows missed: {} refused by every precondition classifier of their option, {} accepted by "
+                 "one but grounded by no action; top-1 misses: {} failure most likely, {} another outcome, {} impossible\n",
+                 f.feasible_refused, f.feasible_ungrounded, f.failure_favoured, f.other_favoured, f.impossible);
       // Split by start: the learned data ran the option from the transition's symbolic state, or never.
       const dpa::Index seen_grounded = f.transitions_grounded - f.novel_grounded;
       fmt::print("  from starts the learned data ran the option from: {} transitions, {} grounded, top-1 {:.3f}, mean ln p "

@@ -226,7 +226,9 @@ const std::vector<std::string>& metric_columns() {
       "targets_out_of_budget", "targets_at_start", "searches_out_of_time",
       "check_not_initiable", "check_goal_symbols_unmet", "check_goal_not_implied",        // why check runs failed
       "pre_balanced_accuracy", "pre_recall", "pre_specificity",                         // fidelity: the last model
-      "effect_grounded", "effect_log_probability", "effect_top1", "effect_impossible",  //   on this cycle's data
+      "pre_refused", "pre_ungrounded",                                                  //   on this cycle's data
+      "effect_grounded", "effect_log_probability", "effect_top1", "effect_impossible",
+      "effect_failure_favoured", "effect_other_favoured",
       "calibration_error", "reach_fraction", "reach_distance", "target_distance",        // ω^g and ω^EX in the world
       "time_discover", "time_collect", "time_fidelity", "time_abstraction", "time_plan", "time_check", "time_total"};
   return columns;
@@ -257,10 +259,14 @@ void fill(dpa::agent::CycleRecord& rec, const CycleReport& r) {
       .set("pre_balanced_accuracy", r.fidelity.precondition_balanced_accuracy())
       .set("pre_recall", r.fidelity.precondition_recall())
       .set("pre_specificity", r.fidelity.precondition_specificity())
+      .set("pre_refused", dpa::agent::ModelFidelity::ratio(r.fidelity.feasible_refused, r.fidelity.feasible_rows))
+      .set("pre_ungrounded", dpa::agent::ModelFidelity::ratio(r.fidelity.feasible_ungrounded, r.fidelity.feasible_rows))
       .set("effect_grounded", r.fidelity.grounded_fraction())
       .set("effect_log_probability", r.fidelity.effect_mean_log_probability())
       .set("effect_top1", r.fidelity.effect_top1_accuracy())
       .set("effect_impossible", dpa::agent::ModelFidelity::ratio(r.fidelity.impossible, r.fidelity.transitions_grounded))
+      .set("effect_failure_favoured", dpa::agent::ModelFidelity::ratio(r.fidelity.failure_favoured, r.fidelity.transitions_grounded))
+      .set("effect_other_favoured", dpa::agent::ModelFidelity::ratio(r.fidelity.other_favoured, r.fidelity.transitions_grounded))
       .set("calibration_error", r.calibration_error())
       .set("reach_fraction", r.reach.reached_fraction())
       .set("reach_distance", r.reach.mean_distance())

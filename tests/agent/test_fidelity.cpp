@@ -120,6 +120,55 @@ TEST_CASE("score_model: precondition and effect figures on a corridor computed b
   CHECK(f.effect_top1_accuracy() == Approx(0.5));
   const double expected = (std::log(1.0) + std::log(0.5) + std::log(1.0) + std::log(dpa::agent::fidelity_probability_floor)) / 4;
   CHECK(f.effect_mean_log_probability() == Approx(expected));
+  // The two misses: right from cell 1, whose failure ties the observed outcome, and the impossible one.
+  CHECK(f.failure_favoured == 1);
+  CHECK(f.other_favoured == 0);
+  CHECK_FALSE(f.causes_known);  // the corridor model has no preconditions to ask
+}
+
+namespace {
+
+// The corridor model with one partition per action and a precondition that accepts an interval of x.
+struct IntervalPrecondition {
+  double lo, hi;
+  Eigen::VectorXd probabilities(const dpa::Points& X) const {
+    Eigen::VectorXd p(X.cols());
+    for (dpa::Index c = 0; c < X.cols(); ++c) p(c) = X(0, c) >= lo && X(0, c) <= hi ? 0.9 : 0.1;
+    return p;
+  }
+};
+struct CorridorWithPreconditions : CorridorModel {
+  struct Part {
+    dpa::OptionId option;
+  };
+  std::vector<Part> parts{{0}, {0}, {1}};
+  std::vector<IntervalPrecondition> pre;
+  explicit CorridorWithPreconditions(IntervalPrecondition left)
+      : pre{{-0.1, 0.1}, {0.4, 0.6}, left} {}
+  const std::vector<Part>& partitions() const { return parts; }
+  const IntervalPrecondition& precondition(std::size_t p) const { return pre[p]; }
+};
+
+}  // namespace
+
+TEST_CASE("score_model: a missed feasible row is refused by the classifiers or left ungrounded", "[fidelity]") {
+  static_assert(dpa::agent::detail::ExposesPreconditions<CorridorWithPreconditions>);
+  static_assert(!dpa::agent::detail::ExposesPreconditions<CorridorModel>);
+  // The one missed row is left in cell 1 (feasible; the model has no left action there). Left's
+  // classifier either accepts cell 1 too (the grounding is what misses it) or only cell 2 (it refuses).
+  dpa::InitiationData initiation(1);
+  for (double x : {0.0, 0.5, 1.0}) {
+    initiation.append(at(x), 0, x < 0.9);
+    initiation.append(at(x), 1, x > 0.1);
+  }
+  const auto wide = dpa::agent::score_model(CorridorWithPreconditions({0.4, 1.1}), initiation, dpa::TransitionData(1), 2);
+  CHECK(wide.causes_known);
+  CHECK(wide.feasible_rows - wide.feasible_predicted == 1);
+  CHECK(wide.feasible_ungrounded == 1);
+  CHECK(wide.feasible_refused == 0);
+  const auto narrow = dpa::agent::score_model(CorridorWithPreconditions({0.9, 1.1}), initiation, dpa::TransitionData(1), 2);
+  CHECK(narrow.feasible_ungrounded == 0);
+  CHECK(narrow.feasible_refused == 1);
 }
 
 TEST_CASE("score_model: the effect figures of starts the learned data never ran the option from", "[fidelity]") {
@@ -171,6 +220,8 @@ TEST_CASE("score_model: the actions of one option's partitions predict together,
   CHECK(f.transitions_grounded == 3);
   CHECK(f.top1_hits == 1);
   CHECK(f.impossible == 0);
+  CHECK(f.other_favoured == 2);  // cell 2 for the second, cell 2 tied for the third
+  CHECK(f.failure_favoured == 0);
   CHECK(f.effect_mean_log_probability() == Approx((std::log(0.7) + std::log(0.3) + std::log(0.5)) / 3));
 }
 

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <concepts>
 #include <limits>
 #include <set>
 #include <span>
@@ -33,12 +34,20 @@ struct ModelFidelity {
   Index initiation_rows = 0;
   Index feasible_rows = 0, feasible_predicted = 0;      // true positives among the feasible rows
   Index infeasible_rows = 0, infeasible_predicted = 0;  // false positives among the infeasible rows
+  // Why feasible rows were missed, for a model that exposes its partitions' preconditions
+  // (`causes_known`): no precondition classifier of the option scores 0.5 there (refused), or one
+  // does but no grounded action's symbols hold in the row's symbolic state (ungrounded).
+  bool causes_known = false;
+  Index feasible_refused = 0, feasible_ungrounded = 0;
   // Effects, over the new transitions of options the model knew.
   Index transitions = 0;
   Index transitions_grounded = 0;  // whose symbolic start state grounds an action of their option
   double log_probability_sum = 0;  // sum over the grounded ones of ln P(observed end symbols)
   Index top1_hits = 0;             // the most likely predicted symbolic state was the observed one
   Index impossible = 0;            // the observed end symbols had probability 0 in the model
+  // The other top-1 misses: the model's most likely prediction (ties included) was that the option
+  // fails to run, or another outcome. impossible + these two = transitions_grounded - top1_hits.
+  Index failure_favoured = 0, other_favoured = 0;
   // The same figures for the transitions whose option the data the model was learned from never
   // executed from their symbolic start state (score_model's `learned_from`): there the model has only
   // its classifiers' generalization and the partitions' own outcomes to go by.
@@ -113,6 +122,13 @@ inline std::vector<char> symbol_flags(std::span<const int> symbols, std::size_t 
   return f;
 }
 
+// Whether a model exposes its partitions and their preconditions (SymbolicModel does).
+template <typename Model>
+concept ExposesPreconditions = requires(const Model& m, std::size_t p, const Points& states) {
+  { m.partitions()[p].option } -> std::convertible_to<OptionId>;
+  { m.precondition(p).probabilities(states) } -> std::convertible_to<Eigen::VectorXd>;
+};
+
 template <typename Action>
 bool applicable(const Action& a, const std::vector<char>& state) {
   return std::all_of(a.precondition.begin(), a.precondition.end(),
@@ -155,6 +171,7 @@ inline std::vector<Index> consecutive_groups(const PointsView& states, Points& d
 // add (scaled down to 1 where they exceed it, as classifier scores of overlapping partitions can);
 // what is left predicts "failed", which no observed transition is. With `learned_from` (the
 // transitions the model was built from), the effect figures are split out for novel starts too.
+// A model with detail::ExposesPreconditions also has its missed feasible rows sorted by cause.
 template <typename Model>
 ModelFidelity score_model(const Model& m, const InitiationData& initiation, const TransitionData& transitions,
                           OptionId known_options, const TransitionData* learned_from = nullptr) {
@@ -178,10 +195,13 @@ ModelFidelity score_model(const Model& m, const InitiationData& initiation, cons
     const auto observed = symbolic_states(m, distinct);
     std::vector<std::vector<char>> flags(observed.size());
     for (std::size_t g = 0; g < observed.size(); ++g) flags[g] = detail::symbol_flags(observed[g], symbols);
+    // Per option, the distinct states of its missed feasible rows.
+    std::vector<std::vector<Index>> missed(static_cast<std::size_t>(std::max<OptionId>(known_options, 0)));
     for (Index r = 0; r < initiation.size(); ++r) {
       const OptionId o = initiation.option(r);
       if (!known(o)) continue;
-      const auto& state = flags[static_cast<std::size_t>(group[static_cast<std::size_t>(r)])];
+      const Index g = group[static_cast<std::size_t>(r)];
+      const auto& state = flags[static_cast<std::size_t>(g)];
       const auto& acts = by_option[static_cast<std::size_t>(o)];
       const bool predicted =
           std::any_of(acts.begin(), acts.end(), [&](std::size_t k) { return detail::applicable(m.action(k), state); });
@@ -189,12 +209,27 @@ ModelFidelity score_model(const Model& m, const InitiationData& initiation, cons
       if (initiation.feasible(r)) {
         ++out.feasible_rows;
         out.feasible_predicted += predicted;
+        if (!predicted) missed[static_cast<std::size_t>(o)].push_back(g);
       } else {
         ++out.infeasible_rows;
         out.infeasible_predicted += predicted;
       }
     }
+    // Why: the highest probability the option's partitions' classifiers give each missed state.
+    if constexpr (detail::ExposesPreconditions<Model>) {
+      for (std::size_t o = 0; o < missed.size(); ++o) {
+        if (missed[o].empty()) continue;
+        Points states(distinct.rows(), static_cast<Index>(missed[o].size()));
+        for (std::size_t k = 0; k < missed[o].size(); ++k) states.col(static_cast<Index>(k)) = distinct.col(missed[o][k]);
+        Eigen::VectorXd best = Eigen::VectorXd::Zero(states.cols());
+        for (std::size_t p = 0; p < m.partitions().size(); ++p)
+          if (m.partitions()[p].option == static_cast<OptionId>(o)) best = best.cwiseMax(m.precondition(p).probabilities(states));
+        out.feasible_ungrounded += (best.array() >= 0.5).count();
+        out.feasible_refused += (best.array() < 0.5).count();
+      }
+    }
   }
+  out.causes_known = detail::ExposesPreconditions<Model>;
 
   // Effects.
   if (transitions.size() > 0) {
@@ -254,6 +289,7 @@ ModelFidelity score_model(const Model& m, const InitiationData& initiation, cons
       const double log_p = std::log(std::max(p_observed, fidelity_probability_floor));
       out.top1_hits += hit;
       out.impossible += !(p_observed > 0);
+      if (!hit && p_observed > 0) (failed >= best_other ? out.failure_favoured : out.other_favoured) += 1;
       out.log_probability_sum += log_p;
       if (novel) {
         ++out.novel_grounded;
