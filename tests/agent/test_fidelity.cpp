@@ -124,6 +124,7 @@ TEST_CASE("score_model: precondition and effect figures on a corridor computed b
   CHECK(f.failure_favoured == 1);
   CHECK(f.other_favoured == 0);
   CHECK_FALSE(f.causes_known);  // the corridor model has no preconditions to ask
+  CHECK(std::isnan(f.refused_fraction()));
 }
 
 namespace {
@@ -166,6 +167,7 @@ TEST_CASE("score_model: a missed feasible row is refused by the classifiers or l
   CHECK(wide.feasible_rows - wide.feasible_predicted == 1);
   CHECK(wide.feasible_ungrounded == 1);
   CHECK(wide.feasible_refused == 0);
+  CHECK(wide.ungrounded_fraction() == Approx(0.25));  // 1 of the 4 feasible rows
   const auto narrow = dpa::agent::score_model(CorridorWithPreconditions({0.9, 1.1}), initiation, dpa::TransitionData(1), 2);
   CHECK(narrow.feasible_ungrounded == 0);
   CHECK(narrow.feasible_refused == 1);

@@ -61,6 +61,13 @@ struct ModelFidelity {
   double precondition_specificity() const { return ratio(infeasible_rows - infeasible_predicted, infeasible_rows); }
   // The mean of recall and specificity; NaN unless both classes occurred.
   double precondition_balanced_accuracy() const { return (precondition_recall() + precondition_specificity()) / 2; }
+  // Shares of the feasible rows missed for each cause; NaN when the causes are not known.
+  double refused_fraction() const {
+    return causes_known ? ratio(feasible_refused, feasible_rows) : std::numeric_limits<double>::quiet_NaN();
+  }
+  double ungrounded_fraction() const {
+    return causes_known ? ratio(feasible_ungrounded, feasible_rows) : std::numeric_limits<double>::quiet_NaN();
+  }
   double grounded_fraction() const { return ratio(transitions_grounded, transitions); }
   double effect_mean_log_probability() const {
     return transitions_grounded > 0 ? log_probability_sum / static_cast<double>(transitions_grounded)
