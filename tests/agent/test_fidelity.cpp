@@ -271,6 +271,11 @@ TEST_CASE("The loop scores each cycle's model on the next cycle's data; a determ
     CHECK(f.initiation_rows > 0);
     CHECK(f.transitions > 0);
     CHECK(f.transitions <= static_cast<dpa::Index>(reports[k].new_transitions));
+    // The loop's model can be asked why: each missed feasible row has exactly one cause, and each
+    // top-1 miss one kind.
+    CHECK(f.causes_known);
+    CHECK(f.feasible_refused + f.feasible_ungrounded == f.feasible_rows - f.feasible_predicted);
+    CHECK(f.impossible + f.failure_favoured + f.other_favoured == f.transitions_grounded - f.top1_hits);
   }
   // By the last cycle the corridor's ten states are all known and every option is deterministic.
   const auto& last = reports.back();
