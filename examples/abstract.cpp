@@ -239,6 +239,8 @@ int run(int argc, char** argv) {
                  r.preconditions_kept, model.partitions().size(), r.preconditions_reused,
                  model.partitions().size() - static_cast<std::size_t>(r.preconditions_kept + r.preconditions_reused),
                  r.seconds.precondition_kept, r.seconds.precondition_refit, r.seconds.precondition_searched);
+    if (!previous.empty() && config.precondition.separate_feasibility)
+      fmt::print("option feasibilities: {} kept from the previous build\n", r.feasibility_kept);
     fmt::print("grounding: {} candidate symbols, {} pruned, {} conjunctions scored{}{}\n", r.grounding.candidates,
                r.grounding.pruned, r.grounding.scored,
                config.grounding.require_joint_support

@@ -32,6 +32,7 @@ struct ModelRules {
   bool reuse_sigmoid = false;      // PreconditionConfig::reuse_sigmoid
   double keep_agreement = 0;       // PreconditionConfig::keep_agreement (0 = off: refit every build)
   bool whole_factors = false;      // PreconditionConfig::whole_factors
+  bool separate_feasibility = false;  // PreconditionConfig::separate_feasibility
   double interchangeable = 0;      // SymbolConfig::interchangeable_tolerance (0 = off)
 
   ModelRules() : ModelRules(dpa::AbstractionConfig::recommended(), dpa::learn::PreconditionSvmConfig::recommended()) {}
@@ -47,6 +48,7 @@ struct ModelRules {
         reuse_sigmoid(c.precondition.reuse_sigmoid),
         keep_agreement(c.precondition.keep_agreement),
         whole_factors(c.precondition.whole_factors),
+        separate_feasibility(c.precondition.separate_feasibility),
         interchangeable(c.symbols.interchangeable_tolerance) {}
 
   static ModelRules recommended() { return {}; }
@@ -68,6 +70,7 @@ struct ModelRules {
     config.precondition.reuse_sigmoid = reuse_sigmoid;
     config.precondition.keep_agreement = keep_agreement;
     config.precondition.whole_factors = whole_factors;
+    config.precondition.separate_feasibility = separate_feasibility;
     config.symbols.interchangeable_tolerance = interchangeable;
     svm.resolve_conflicts = resolve_conflicts;
   }
@@ -113,6 +116,9 @@ class RuleOptions {
         ->check(CLI::Range(0.0, 1.0));
     flag("--whole-factors", rules.whole_factors, ref.whole_factors,
          "a precondition reads every variable of each factor it selects a variable of");
+    flag("--separate-feasibility", rules.separate_feasibility, ref.separate_feasibility,
+         "learn whether an option can start (all its initiation rows) apart from which partition follows (its "
+         "starts); a precondition is the product of the two");
     value("--interchangeable-symbols", rules.interchangeable, ref.interchangeable,
           "two symbols of a factor whose ranges meet are one when the initiation data do not tell them apart "
           "and no precondition or goal classifier differs on them by more than this mean probability (0 = off)")

@@ -103,7 +103,7 @@ struct Protocol {
     // The opt-in rules are named only when on. Grids measured before the goal-state translation
     // existed have no goal_states entry, so they are not resumed with it (their cycles had none).
     return fmt::format("dpa_eps={} dpa_steps={} d_eps={} d_steps={} check_runs={} replan_runs={} target_attempts={} "
-                       "sigma={}{} planner=astar-hmax-most-likely{}{}{}{}{}{}{}{}{}{}{}{}{}{}{}",
+                       "sigma={}{} planner=astar-hmax-most-likely{}{}{}{}{}{}{}{}{}{}{}{}{}{}{}{}",
                        dpa_eps, dpa_steps > 0 ? std::to_string(dpa_steps) : "paper", d_eps, d_steps, check_runs,
                        replan_runs, target_attempts, sigma,
                        novelty ? fmt::format(" novelty_width={}", novelty_width) : "",
@@ -119,6 +119,7 @@ struct Protocol {
                        model.reuse_sigmoid ? " reuse_sigmoid" : "",
                        model.keep_agreement > 0 ? fmt::format(" keep_preconditions={}", model.keep_agreement) : "",
                        model.whole_factors ? " whole_factors" : "",
+                       model.separate_feasibility ? " separate_feasibility" : "",
                        model.interchangeable > 0 ? fmt::format(" interchangeable={}", model.interchangeable) : "");
   }
 };

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <numeric>
 #include <optional>
 #include <span>
@@ -104,13 +105,14 @@ struct BuildReport {
   std::vector<int> partitions_with_beam;        // where the product exceeded the cap
   int preconditions_reused = 0;                 // fitted with the previous build's settings
   int preconditions_kept = 0;                   // the previous build's, unchanged (keep_agreement)
+  int feasibility_kept = 0;                     // option feasibilities kept likewise (separate_feasibility)
   bool goal_found = false;
 
   template <typename Archive>
   void serialize(Archive& ar) {
     ar(seconds.partition, seconds.precondition, seconds.effect, seconds.symbols, seconds.operators, seconds.goal,
        seconds.total, seconds.precondition_kept, seconds.precondition_refit, seconds.precondition_searched, partition, grounding, goal, partitions_without_actions, partitions_with_beam, preconditions_reused,
-       preconditions_kept, goal_found);
+       preconditions_kept, feasibility_kept, goal_found);
   }
 };
 
@@ -152,6 +154,12 @@ public:
 
   const std::vector<Partition>& partitions() const { return partitions_; }
   const Precondition<Classifier>& precondition(std::size_t partition) const { return preconditions_.at(partition); }
+  // Whether the option can start, learned apart from its partitions (PreconditionConfig::
+  // separate_feasibility; each of its partitions' preconditions includes it); null without.
+  const Precondition<Classifier>* feasibility(OptionId option) const {
+    if (option < 0 || static_cast<std::size_t>(option) >= feasibility_.size()) return nullptr;
+    return feasibility_[static_cast<std::size_t>(option)].get();
+  }
   const std::vector<Effect<Density>>& effects(std::size_t partition) const { return effects_.at(partition); }
   // The symbols outcome j of a partition asserts (factor order).
   const std::vector<int>& add_list(std::size_t partition, std::size_t outcome) const {
@@ -292,6 +300,27 @@ public:
       effects_.assign(n, {});
     }
     for (auto& p : preconditions_) p.serialize(ar, classifier);
+    std::size_t options = feasibility_.size();
+    ar(options);
+    if constexpr (Archive::loading) {
+      const std::size_t ids = partitions_.empty() ? 0 : static_cast<std::size_t>(partitions_.back().option) + 1;
+      if (options > ids) ar.corrupt("more option feasibilities than options");
+      feasibility_.assign(options, nullptr);
+    }
+    for (auto& f : feasibility_) {
+      bool present = f != nullptr;
+      ar(present);
+      if constexpr (Archive::loading) {
+        if (present) {
+          Precondition<Classifier> p;
+          p.serialize(ar, classifier);
+          f = std::make_shared<const Precondition<Classifier>>(std::move(p));
+        }
+      } else {
+        if (present) const_cast<Precondition<Classifier>&>(*f).serialize(ar, classifier);
+      }
+    }
+    if constexpr (Archive::loading) link_feasibility();
     const Effect<Density> effect_prototype{{}, density, 0, 0, 0};
     for (auto& e : effects_) serialize_from_prototype(ar, e, effect_prototype);
     ar(add_lists_, factors_);
@@ -311,6 +340,13 @@ private:
   void check_state(Index size) const {
     if (size != state_dim_) fail("SymbolicModel: state has dimension {}, the model {}", size, state_dim_);
   }
+  // Each partition's precondition multiplies its option's feasibility, when there is one.
+  void link_feasibility() {
+    for (std::size_t k = 0; k < partitions_.size(); ++k) {
+      const auto o = static_cast<std::size_t>(partitions_[k].option);
+      preconditions_[k].set_feasibility(o < feasibility_.size() ? feasibility_[o] : nullptr);
+    }
+  }
 
   Index state_dim_ = 0;
   Index transitions_seen_ = 0, initiation_seen_ = 0;
@@ -320,6 +356,7 @@ private:
   std::vector<std::string> option_labels_;
   std::vector<Partition> partitions_;
   std::vector<Precondition<Classifier>> preconditions_;
+  std::vector<std::shared_ptr<const Precondition<Classifier>>> feasibility_;  // by option id
   std::vector<std::vector<Effect<Density>>> effects_;
   std::vector<std::vector<std::vector<int>>> add_lists_;
   FactorSet factors_;
@@ -501,14 +538,35 @@ public:
       if constexpr (ClassifierTakesVariableGroups<Classifier>)
         if (config_.precondition.whole_factors) precondition_prototype.set_variable_groups(m.factors_.factors());
       m.preconditions_.resize(m.partitions_.size());
+      // PreconditionConfig::separate_feasibility: one more task per option, after the goal's.
+      std::vector<OptionId> options;
+      if (config_.precondition.separate_feasibility)
+        for (const auto& p : m.partitions_)
+          if (options.empty() || options.back() != p.option) options.push_back(p.option);
+      std::vector<Precondition<Classifier>> feasibility(options.size());
+      const auto O = static_cast<Index>(options.size());
       // Largest training sets first; the goal classifier (capped like the largest) leads.
       std::vector<Index> order{P};
+      for (Index o = 0; o < O; ++o) order.push_back(P + 1 + o);
       for (Index i : by_size) order.push_back(i);
       std::vector<double> task_seconds(m.partitions_.size(), 0.0);
       parallel_for_in_order(order, threads, [&](Index i) {
         if (i == P) {
           Rng r = task_rng(seed, Stage::goal, 0);
           goal_classifier = learn_goal_classifier(transitions, classifier_, config_.goal, r);
+          return;
+        }
+        if (i > P) {
+          const auto o = static_cast<std::size_t>(i - P - 1);
+          Rng r = task_rng(seed, Stage::feasibility, static_cast<std::uint64_t>(options[o]));
+          const Precondition<Classifier>* before = previous ? previous->feasibility(options[o]) : nullptr;
+          try {
+            feasibility[o] = learn_feasibility(transitions, initiation, options[o], precondition_prototype,
+                                               config_.precondition, r, before,
+                                               previous ? previous->initiation_seen_ : 0);
+          } catch (const Error& e) {
+            throw Error(fmt::format("Abstraction::build (feasibility, option {}): {}", options[o], e.what()));
+          }
           return;
         }
         const auto k = static_cast<std::size_t>(i);
@@ -528,6 +586,15 @@ public:
         });
         task_seconds[k] = task.seconds();
       });
+      if (!options.empty()) {
+        m.feasibility_.assign(static_cast<std::size_t>(options.back()) + 1, nullptr);
+        for (std::size_t o = 0; o < options.size(); ++o) {
+          report.feasibility_kept += feasibility[o].kept();
+          m.feasibility_[static_cast<std::size_t>(options[o])] =
+              std::make_shared<const Precondition<Classifier>>(std::move(feasibility[o]));
+        }
+        m.link_feasibility();
+      }
       for (std::size_t k = 0; k < m.preconditions_.size(); ++k) {
         const auto& p = m.preconditions_[k];
         report.preconditions_reused += p.reused_settings() && !p.kept();

@@ -20,7 +20,7 @@
 namespace dpa::abstraction {
 
 // Stage tags for task_rng, so that stage k's task i never shares a stream with stage j's task i.
-enum class Stage : std::uint64_t { partition = 1, precondition, effect, symbol, grounding, goal, goal_search, symbol_merge, symbol_union };
+enum class Stage : std::uint64_t { partition = 1, precondition, effect, symbol, grounding, goal, goal_search, symbol_merge, symbol_union, feasibility };
 
 // splitmix64 gives unrelated mt19937_64 seeds to distinct (seed, stage, index) triples; the
 // per-task streams are what keeps results independent of the thread count.

@@ -1,6 +1,7 @@
 // A plain-text description of a SymbolicModel, for reading a model that a plan fails in: factors
 // with their variables, every symbol with its factor, sample mean and spread, every partition with its
-// precondition mask and outcomes (probability, rows, the symbols each adds), every grounded action with
+// precondition mask and outcomes (probability, rows, the symbols each adds), each option's feasibility
+// when it is learned apart (PreconditionConfig::separate_feasibility), every grounded action with
 // its outcome probabilities, and the goal. `abstract` writes it as model.txt, and `treasure_game run`
 // writes one per cycle.
 #pragma once
@@ -35,6 +36,14 @@ std::string describe_model(const SymbolicModel<Classifier, Density>& m) {
     out += " sd";
     for (Index v = 0; v < spread.size(); ++v) out += fmt::format(" {:.4f}", spread(v));
     out += y.is_start() ? " start\n" : "\n";
+  }
+  for (std::size_t p = 0; p < m.partitions().size(); ++p) {
+    const OptionId o = m.partitions()[p].option;
+    const auto* f = m.feasibility(o);
+    if (!f || (p > 0 && m.partitions()[p - 1].option == o)) continue;
+    out += fmt::format("feasibility option {} ({}) {} (+{} / -{})\n", o,
+                       m.option_label(o).empty() ? m.option_name(o) : m.option_label(o),
+                       f->is_always() ? std::string("always") : mask_text(f->mask()), f->positives(), f->negatives());
   }
   out += fmt::format("partitions {}\n", m.partitions().size());
   for (std::size_t p = 0; p < m.partitions().size(); ++p) {

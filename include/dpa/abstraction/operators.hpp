@@ -212,6 +212,30 @@ std::optional<ObservedOutcomes> observed_outcomes(const PartitionEvidence& evide
   return out;
 }
 
+// A precondition as find_conjunctions' scorer: the product of its own classifier and its option's
+// feasibility (PreconditionConfig::separate_feasibility), each through its product path when both
+// have one.
+template <typename Classifier>
+struct PreconditionScorer {
+  const Precondition<Classifier>& precondition;
+  Eigen::VectorXd operator()(const Points& X) const { return precondition.probabilities(X); }
+  template <typename Density>
+  std::optional<Eigen::MatrixXd> combinations(const std::vector<std::vector<int>>& assignments,
+                                              const std::vector<Mask>& slot_variables,
+                                              const Vocabulary<Density>& vocabulary, const Points& context, Index n) const {
+    std::optional<Eigen::MatrixXd> out;
+    for (const Precondition<Classifier>* part : {&precondition, precondition.feasibility()}) {
+      if (!part || !part->classifier()) continue;
+      auto p = ClassifierScorer<Classifier>{*part->classifier()}.combinations(assignments, slot_variables, vocabulary,
+                                                                             context, n);
+      if (!p) return std::nullopt;
+      if (out) out->array() *= p->array();
+      else out = std::move(p);
+    }
+    return out;
+  }
+};
+
 // The actions of one partition (ids unset; the model numbers them in canonical order).
 // `add_lists[j]`: the symbols outcome j asserts (add_effect_symbols). `context`: the partition's
 // positive start states (full dimension). `evidence`: the data as the model observes them
@@ -243,7 +267,7 @@ std::vector<GroundedAction> ground_partition(const Partition& partition, int par
     accepted.push_back(Conjunction{{}, 1.0});
   } else {
     pre_factors = factors.touching(precondition.mask());
-    const ClassifierScorer<Classifier> scorer{*precondition.classifier()};
+    const PreconditionScorer<Classifier> scorer{precondition};
     accepted = find_conjunctions(scorer, pre_factors, factors, vocabulary, context, config.low_threshold, config, stats);
     if (observed) {
       // The conjunctions the partition's executions started in, on the precondition's factors (a

@@ -1,11 +1,15 @@
 // Precondition learning: a probabilistic classifier per partition, trained on the partition's start
 // states (positives) against the option's infeasible initiation states and the start states of the
 // option's other partitions (negatives), under a sample cap that keeps all positives when they are
-// the minority.
+// the minority. With PreconditionConfig::separate_feasibility, two classifiers instead: one per option
+// (can it start here: its feasible against its infeasible initiation rows) and one per partition
+// (which partition follows: its starts against its siblings'), whose product is the precondition.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
+#include <memory>
 #include <optional>
 #include <span>
 #include <utility>
@@ -58,6 +62,13 @@ struct PreconditionConfig {
   // selection may keep one variable of a factor, on which distinct situations can lie close. A
   // classifier without the hook reads what it selects, as with this off.
   bool whole_factors = false;
+  // Learn whether the option can start apart from which of its partitions then follows: a
+  // classifier per option on all its initiation rows (feasible against infeasible) and one per
+  // partition on the option's starts (its own against its siblings'); the precondition is their
+  // product. One classifier for both questions cannot use the feasible rows where the option was
+  // not run (no partition owns them), so it refuses states at the edge of the ones it was run from.
+  // Off: the reference's one classifier per partition.
+  bool separate_feasibility = false;
 };
 
 inline void check_precondition_config(const PreconditionConfig& c) {
@@ -133,6 +144,8 @@ inline TrainingSet make_training_set(const std::vector<SampleSource>& pos, const
 // The learned precondition of one partition. When the option was never infeasible and has no
 // other partition there is nothing to tell apart: the precondition is then "always" (empty mask,
 // probability 1), documented rather than an error, because such an option runs everywhere seen.
+// With PreconditionConfig::separate_feasibility it is the product of its own classifier (which
+// partition) and its option's feasibility, a Precondition shared by the option's partitions.
 template <typename Classifier>
   requires ProbabilisticClassifier<Classifier>
 class Precondition {
@@ -146,7 +159,7 @@ public:
     return p;
   }
 
-  bool is_always() const { return !classifier_.has_value(); }
+  bool is_always() const { return !classifier_.has_value() && !(feasibility_ && !feasibility_->is_always()); }
   // Whether the classifier was fitted with a previous build's settings (no search), and the
   // candidate counts (positives, negatives before the cap) when its settings were last searched.
   bool reused_settings() const { return reused_; }
@@ -158,16 +171,26 @@ public:
   void set_search_origin(Index positives, Index negatives, bool reused) {
     searched_positives_ = positives, searched_negatives_ = negatives, reused_ = reused;
   }
-  // The state variables the classifier reads (sorted); empty for "always".
-  const Mask& mask() const { return mask_; }
+  // The state variables the precondition reads, its feasibility's included (sorted); empty for "always".
+  const Mask& mask() const { return feasibility_ ? joint_mask_ : mask_; }
+  // Its own classifier (null: its own part is "always"), and the option's feasibility it is
+  // multiplied by (null: none learned apart).
   const Classifier* classifier() const { return classifier_ ? &*classifier_ : nullptr; }
+  const Precondition* feasibility() const { return feasibility_.get(); }
+  void set_feasibility(std::shared_ptr<const Precondition> f) {
+    feasibility_ = std::move(f);
+    joint_mask_.clear();
+    if (!feasibility_) return;
+    const Mask& other = feasibility_->mask();
+    std::set_union(mask_.begin(), mask_.end(), other.begin(), other.end(), std::back_inserter(joint_mask_));
+  }
   Index positives() const { return positives_; }  // training set sizes after the cap
   Index negatives() const { return negatives_; }
 
   template <typename Derived>
   double probability(const Eigen::MatrixBase<Derived>& state) const {
-    if (!classifier_) return 1.0;
-    return classifier_->probability(State(state));
+    const double own = classifier_ ? classifier_->probability(State(state)) : 1.0;
+    return feasibility_ ? own * feasibility_->probability(state) : own;
   }
   // Saves or restores it; a classifier is restored into a copy of `prototype` (core/archive.hpp).
   template <typename Archive>
@@ -182,6 +205,12 @@ public:
     ar(mask_, positives_, negatives_, searched_positives_, searched_negatives_, reused_, kept_);
   }
   Eigen::VectorXd probabilities(const Points& states) const {
+    Eigen::VectorXd p = own_probabilities(states);
+    if (feasibility_) p.array() *= feasibility_->probabilities(states).array();
+    return p;
+  }
+  // Its own classifier's alone, without the feasibility.
+  Eigen::VectorXd own_probabilities(const Points& states) const {
     if (!classifier_) return Eigen::VectorXd::Ones(states.cols());
     Eigen::VectorXd p = classifier_->probabilities(states);
     if (p.size() != states.cols())
@@ -192,6 +221,8 @@ public:
 private:
   std::optional<Classifier> classifier_;
   Mask mask_;
+  std::shared_ptr<const Precondition> feasibility_;  // not saved: the model saves and relinks it
+  Mask joint_mask_;
   Index positives_ = 0, negatives_ = 0;
   Index searched_positives_ = 0, searched_negatives_ = 0;
   bool reused_ = false;
@@ -266,63 +297,32 @@ double agreement(const Precondition<Classifier>& p, const std::vector<SampleSour
     const auto& s = rows[static_cast<std::size_t>(pick[c])];
     X.col(static_cast<Index>(c)) = s.points->col(s.column);
   }
-  const Eigen::VectorXd prob = p.probabilities(X);
+  const Eigen::VectorXd prob = p.own_probabilities(X);
   const Index right = label ? (prob.array() >= 0.5).count() : (prob.array() < 0.5).count();
   return static_cast<double>(right) / static_cast<double>(pick.size());
 }
 
 }  // namespace detail
 
-// Learns the precondition of `partitions[which]`; `partitions` are all partitions of its option.
-// `previous`: what the previous build learned for the partition this one continues (or nothing);
-// kept under PreconditionConfig::keep_agreement, else its settings are reused under reuse_growth
-// when the classifier satisfies ClassifierReusesSettings.
+namespace detail {
+
+// Fits one classifier on `pos` against `neg` (none: "always"), or keeps `previous` unchanged when it
+// labels the rows it has not seen (`unseen_pos`, `unseen_neg`) right under keep_agreement, or fits it
+// with the previous settings under reuse_growth.
 template <typename Classifier>
-  requires ProbabilisticClassifier<Classifier>
-Precondition<Classifier> learn_precondition(const TransitionData& transitions, const InitiationData& initiation,
-                                            std::span<const Partition> partitions, std::size_t which,
-                                            const Classifier& prototype, const PreconditionConfig& config, Rng& rng,
-                                            const PreviousFit<Classifier>& previous_fit = {}) {
-  const Precondition<Classifier>* previous = previous_fit.precondition;
-  if (which >= partitions.size()) fail("learn_precondition: partition {} of {}", which, partitions.size());
-  const Partition& part = partitions[which];
-  if (initiation.state_dim() != transitions.state_dim())
-    fail("learn_precondition: initiation data has dimension {}, transitions {}", initiation.state_dim(),
-         transitions.state_dim());
-  const PointsView starts = transitions.states();
-  const PointsView init_states = initiation.states();
-  std::vector<SampleSource> pos, neg;
-  for (Index r : part.rows()) pos.push_back({&starts, r});
-  if (pos.empty()) fail("learn_precondition: option {} partition {} has no rows", part.option, part.index);
-  for (Index r : initiation.rows_of(part.option))
-    if (!initiation.feasible(r)) neg.push_back({&init_states, r});
-  if (config.augment_negatives)
-    for (const auto& other : partitions) {
-      if (&other == &part) continue;
-      if (other.option != part.option) fail("learn_precondition: partitions of options {} and {} mixed", part.option, other.option);
-      for (Index r : other.rows()) neg.push_back({&starts, r});
-    }
+Precondition<Classifier> fit_precondition(const std::vector<SampleSource>& pos, const std::vector<SampleSource>& neg,
+                                          const std::vector<SampleSource>& unseen_pos,
+                                          const std::vector<SampleSource>& unseen_neg, Index state_dim,
+                                          const Classifier& prototype, const PreconditionConfig& config, Rng& rng,
+                                          const Precondition<Classifier>* previous, bool previous_known) {
   const auto np = static_cast<Index>(pos.size()), nn = static_cast<Index>(neg.size());
   if (neg.empty()) return Precondition<Classifier>::always(np);
-  if (config.keep_agreement > 0 && previous && previous->classifier() && previous_fit.partition) {
-    // What the previous classifier has not seen: rows moved in or new (positives); new infeasible
-    // starts, and rows new to or moved out of the partition into its siblings (negatives).
-    const auto before = previous_fit.partition->rows();
-    const auto was_here = [&](Index r) { return std::binary_search(before.begin(), before.end(), r); };
-    std::vector<SampleSource> unseen_pos, unseen_neg;
-    for (Index r : part.rows())
-      if (!was_here(r)) unseen_pos.push_back({&starts, r});
-    for (Index r : initiation.rows_of(part.option))
-      if (r >= previous_fit.initiation && !initiation.feasible(r)) unseen_neg.push_back({&init_states, r});
-    if (config.augment_negatives)
-      for (const auto& other : partitions)
-        if (&other != &part)
-          for (Index r : other.rows())
-            if (r >= previous_fit.transitions || was_here(r)) unseen_neg.push_back({&starts, r});
+  if (config.keep_agreement > 0 && previous && previous->classifier() && previous_known) {
     const double need = config.keep_agreement;
-    if (detail::agreement(*previous, unseen_pos, true, config.keep_check_rows, rng) >= need &&
-        detail::agreement(*previous, unseen_neg, false, config.keep_check_rows, rng) >= need) {
+    if (agreement(*previous, unseen_pos, true, config.keep_check_rows, rng) >= need &&
+        agreement(*previous, unseen_neg, false, config.keep_check_rows, rng) >= need) {
       Precondition<Classifier> kept = *previous;
+      kept.set_feasibility(nullptr);
       kept.set_kept();
       return kept;
     }
@@ -345,13 +345,96 @@ Precondition<Classifier> learn_precondition(const TransitionData& transitions, c
     }
   }
   if (!reused) c.fit(t.X, t.y, rng);
-  Mask mask = classifier_mask(c, transitions.state_dim());
+  Mask mask = classifier_mask(c, state_dim);
   Precondition<Classifier> out(std::move(c), std::move(mask), t.positives, t.negatives);
   if (reused)
     out.set_search_origin(previous->searched_positives(), previous->searched_negatives(), true);
   else
     out.set_search_origin(np, nn, false);
   return out;
+}
+
+}  // namespace detail
+
+// Learns the precondition of `partitions[which]`; `partitions` are all partitions of its option.
+// `previous`: what the previous build learned for the partition this one continues (or nothing);
+// kept under PreconditionConfig::keep_agreement, else its settings are reused under reuse_growth
+// when the classifier satisfies ClassifierReusesSettings. Under separate_feasibility this is the
+// partition's own part only (its starts against its siblings'); learn_feasibility gives the rest.
+template <typename Classifier>
+  requires ProbabilisticClassifier<Classifier>
+Precondition<Classifier> learn_precondition(const TransitionData& transitions, const InitiationData& initiation,
+                                            std::span<const Partition> partitions, std::size_t which,
+                                            const Classifier& prototype, const PreconditionConfig& config, Rng& rng,
+                                            const PreviousFit<Classifier>& previous_fit = {}) {
+  if (which >= partitions.size()) fail("learn_precondition: partition {} of {}", which, partitions.size());
+  const Partition& part = partitions[which];
+  if (initiation.state_dim() != transitions.state_dim())
+    fail("learn_precondition: initiation data has dimension {}, transitions {}", initiation.state_dim(),
+         transitions.state_dim());
+  const bool infeasible_negatives = !config.separate_feasibility;
+  const PointsView starts = transitions.states();
+  const PointsView init_states = initiation.states();
+  std::vector<SampleSource> pos, neg;
+  for (Index r : part.rows()) pos.push_back({&starts, r});
+  if (pos.empty()) fail("learn_precondition: option {} partition {} has no rows", part.option, part.index);
+  if (infeasible_negatives)
+    for (Index r : initiation.rows_of(part.option))
+      if (!initiation.feasible(r)) neg.push_back({&init_states, r});
+  if (config.augment_negatives)
+    for (const auto& other : partitions) {
+      if (&other == &part) continue;
+      if (other.option != part.option) fail("learn_precondition: partitions of options {} and {} mixed", part.option, other.option);
+      for (Index r : other.rows()) neg.push_back({&starts, r});
+    }
+  // What the previous classifier has not seen: rows moved in or new (positives); new infeasible
+  // starts, and rows new to or moved out of the partition into its siblings (negatives).
+  std::vector<SampleSource> unseen_pos, unseen_neg;
+  const bool known = previous_fit.precondition && previous_fit.partition;
+  if (config.keep_agreement > 0 && known && !neg.empty()) {
+    const auto before = previous_fit.partition->rows();
+    const auto was_here = [&](Index r) { return std::binary_search(before.begin(), before.end(), r); };
+    for (Index r : part.rows())
+      if (!was_here(r)) unseen_pos.push_back({&starts, r});
+    if (infeasible_negatives)
+      for (Index r : initiation.rows_of(part.option))
+        if (r >= previous_fit.initiation && !initiation.feasible(r)) unseen_neg.push_back({&init_states, r});
+    if (config.augment_negatives)
+      for (const auto& other : partitions)
+        if (&other != &part)
+          for (Index r : other.rows())
+            if (r >= previous_fit.transitions || was_here(r)) unseen_neg.push_back({&starts, r});
+  }
+  return detail::fit_precondition(pos, neg, unseen_pos, unseen_neg, transitions.state_dim(), prototype, config, rng,
+                                  previous_fit.precondition, known);
+}
+
+// PreconditionConfig::separate_feasibility: whether `option` can start, from all its initiation rows
+// (feasible against infeasible; without feasible rows, its transitions' starts are the positives).
+// `previous`: the previous build's feasibility of the option and the initiation rows it had.
+template <typename Classifier>
+  requires ProbabilisticClassifier<Classifier>
+Precondition<Classifier> learn_feasibility(const TransitionData& transitions, const InitiationData& initiation,
+                                           OptionId option, const Classifier& prototype,
+                                           const PreconditionConfig& config, Rng& rng,
+                                           const Precondition<Classifier>* previous = nullptr,
+                                           Index previous_initiation = 0) {
+  if (initiation.state_dim() != transitions.state_dim())
+    fail("learn_feasibility: initiation data has dimension {}, transitions {}", initiation.state_dim(),
+         transitions.state_dim());
+  const PointsView init_states = initiation.states();
+  std::vector<SampleSource> pos, neg, unseen_pos, unseen_neg;
+  for (Index r : initiation.rows_of(option)) {
+    const bool fresh = previous && r >= previous_initiation;
+    (initiation.feasible(r) ? pos : neg).push_back({&init_states, r});
+    if (fresh) (initiation.feasible(r) ? unseen_pos : unseen_neg).push_back({&init_states, r});
+  }
+  const PointsView starts = transitions.states();
+  if (pos.empty())
+    for (Index r : transitions.rows_of(option)) pos.push_back({&starts, r});
+  if (pos.empty()) fail("learn_feasibility: option {} has no feasible initiation row and no transition", option);
+  return detail::fit_precondition(pos, neg, unseen_pos, unseen_neg, transitions.state_dim(), prototype, config, rng,
+                                  previous, previous != nullptr);
 }
 
 }  // namespace dpa::abstraction
