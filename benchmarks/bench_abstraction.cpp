@@ -2,7 +2,8 @@
 // effects, preconditions and the whole build, each with 1 and 2 OpenMP threads. The build reports
 // its per-stage wall times as counters (seconds).
 //
-// `bench_abstraction --chain DIR [--threads N] [--keep A] [--reuse G]`: the chain of one run's builds instead. DIR
+// `bench_abstraction --chain DIR [--threads N] [--keep A] [--reuse G] [--separate-feasibility]`: the chain of one
+// run's builds instead (the last flag: PreconditionConfig::separate_feasibility on). DIR
 // holds `treasure_game run --save-data`'s transitions.csv, initiation.csv and cycles.csv; for every
 // cycle's prefix of the data it builds the model from scratch and from the previous cycle's model
 // (settings reuse, and the preconditions kept where they label A of the new data right: --keep A,
@@ -18,6 +19,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <string_view>
 #include <cstring>
 #include <fstream>
 #include <optional>
@@ -120,6 +122,7 @@ BENCHMARK(BM_Build)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime(
 struct ChainSettings {
   int threads = 2;
   double keep = 0, reuse = 0;
+  bool separate_feasibility = false;
 };
 
 // The programs' model rules (the recommended presets), which the loop's builds use, with the
@@ -129,6 +132,7 @@ dpa::Abstraction chain_abstraction(const ChainSettings& s) {
   config.threads = s.threads;
   config.precondition.keep_agreement = s.keep;
   config.precondition.reuse_growth = s.reuse;
+  config.precondition.separate_feasibility = s.separate_feasibility;
   return dpa::Abstraction(config, dpa::learn::PreconditionSvm(dpa::learn::PreconditionSvmConfig::recommended()));
 }
 
@@ -269,8 +273,9 @@ struct PooledFidelity {
 int chain_main(const std::filesystem::path& dir, const ChainSettings& settings) {
   const auto data = dpa::csv::read_dataset(dir / "transitions.csv", dir / "initiation.csv");
   const auto cycles = read_cycles(dir / "cycles.csv");
-  fmt::print("chain of {} builds on {} ({} threads, keep {}, reuse {}): from scratch, then incremental\n",
-             cycles.size(), dir.string(), settings.threads, settings.keep, settings.reuse);
+  fmt::print("chain of {} builds on {} ({} threads, keep {}, reuse {}{}): from scratch, then incremental\n",
+             cycles.size(), dir.string(), settings.threads, settings.keep, settings.reuse,
+             settings.separate_feasibility ? ", separate feasibility" : "");
   const auto scratch = run_chain(data, cycles, false, settings);
   const auto incremental = run_chain(data, cycles, true, settings);
   // Per incremental build also where its time went: the refitted and the searched preconditions (their
@@ -335,8 +340,18 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "bench_abstraction: --threads %g: expected a whole number\n", threads);
         return 2;
       }
+      bool separate = false;
+      for (int j = 1; j < argc; ++j) {
+        const std::string_view a = argv[j];
+        if (a == "--chain" || a == "--threads" || a == "--keep" || a == "--reuse") ++j;
+        else if (a == "--separate-feasibility") separate = true;
+        else {
+          std::fprintf(stderr, "bench_abstraction --chain: unknown argument %s\n", argv[j]);
+          return 2;
+        }
+      }
       try {
-        return chain_main(argv[k + 1], {static_cast<int>(threads), keep, reuse});
+        return chain_main(argv[k + 1], {static_cast<int>(threads), keep, reuse, separate});
       } catch (const std::exception& e) {
         std::fprintf(stderr, "bench_abstraction: %s\n", e.what());
         return 1;
