@@ -229,7 +229,7 @@ const std::vector<std::string>& metric_columns() {
       "pre_balanced_accuracy", "pre_recall", "pre_specificity",                         // fidelity: the last model
       "pre_refused", "pre_ungrounded",                                                  //   on this cycle's data
       "effect_grounded", "effect_log_probability", "effect_top1", "effect_impossible",
-      "effect_failure_favoured", "effect_other_favoured",
+      "effect_failure_favoured", "effect_other_favoured", "effect_novel", "effect_novel_top1",
       "calibration_error", "reach_fraction", "reach_distance", "target_distance",        // ω^g and ω^EX in the world
       "time_discover", "time_collect", "time_fidelity", "time_abstraction", "time_plan", "time_check", "time_total"};
   return columns;
@@ -268,6 +268,8 @@ void fill(dpa::agent::CycleRecord& rec, const CycleReport& r) {
       .set("effect_impossible", dpa::agent::ModelFidelity::ratio(r.fidelity.impossible, r.fidelity.transitions_grounded))
       .set("effect_failure_favoured", dpa::agent::ModelFidelity::ratio(r.fidelity.failure_favoured, r.fidelity.transitions_grounded))
       .set("effect_other_favoured", dpa::agent::ModelFidelity::ratio(r.fidelity.other_favoured, r.fidelity.transitions_grounded))
+      .set("effect_novel", r.fidelity.novel_grounded_fraction())
+      .set("effect_novel_top1", r.fidelity.novel_top1_accuracy())
       .set("calibration_error", r.calibration_error())
       .set("reach_fraction", r.reach.reached_fraction())
       .set("reach_distance", r.reach.mean_distance())

@@ -5,6 +5,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -196,11 +197,44 @@ TEST_CASE("score_model: the effect figures of starts the learned data never ran 
   CHECK(f.novel_mean_log_probability() == Approx((std::log(0.5) + std::log(1.0)) / 2));
   CHECK(f.novel_impossible == 0);
   // Without the learned data, no transition is counted novel; a learned set of another width is an error.
+  CHECK(f.novel_known);
+  CHECK(f.novel_grounded_fraction() == Approx(2.0 / 3));
   const auto plain = dpa::agent::score_model(model, dpa::InitiationData(1), transitions, 2);
+  CHECK(!plain.novel_known);  // a hand-made model that records no starts
   CHECK(plain.novel_transitions == 0);
   CHECK(std::isnan(plain.novel_top1_accuracy()));
+  CHECK(std::isnan(plain.novel_grounded_fraction()));
   const dpa::TransitionData wide(2);
   CHECK_THROWS_AS(dpa::agent::score_model(model, dpa::InitiationData(1), transitions, 2, &wide), dpa::Error);
+}
+
+TEST_CASE("score_model: a built model knows the starts its data ran each option from", "[fidelity]") {
+  dpa::TransitionData td(2);
+  dpa::InitiationData id(2);
+  dpa::test::Corridor::generate(td, id, 30, 20, 11);
+  const dpa::Abstraction abstraction(dpa::AbstractionConfig::recommended());
+  dpa::Rng rng(5);
+  const auto m = abstraction.build(id, td, rng);
+  // Scored: "right" from cell 0 (run there in the data) and "toggle" from cell 1 (never: it cannot
+  // start there, so the data never ran it there), both as the world would end them.
+  dpa::TransitionData scored(2);
+  scored.append(0, dpa::State{{0.1, 0.0}}, dpa::State{{0.5, 0.0}}, -1.0);
+  scored.append(1, dpa::State{{0.5, 0.0}}, dpa::State{{0.5, 1.0}}, -2.0);
+  const auto recorded = dpa::agent::score_model(m, dpa::InitiationData(2), scored, 2);
+  const auto given = dpa::agent::score_model(m, dpa::InitiationData(2), scored, 2, &td);
+  CHECK(recorded.novel_known);
+  CHECK(recorded.novel_transitions == 1);
+  CHECK(given.novel_transitions == 1);
+  CHECK(recorded.novel_grounded == given.novel_grounded);
+  CHECK(recorded.novel_top1_hits == given.novel_top1_hits);
+  auto sorted_symbols = [&](const dpa::State& x) {
+    auto s = m.symbols_of(x);
+    std::sort(s.begin(), s.end());
+    return s;
+  };
+  CHECK(m.executed_from(0, sorted_symbols(dpa::State{{0.1, 0.0}})));
+  CHECK(!m.executed_from(1, sorted_symbols(dpa::State{{0.5, 0.0}})));
+  CHECK(!m.executed_from(7, {}));  // an option the model does not know
 }
 
 TEST_CASE("score_model: the actions of one option's partitions predict together, their masses added", "[fidelity]") {

@@ -161,6 +161,13 @@ public:
     return feasibility_[static_cast<std::size_t>(option)].get();
   }
   const std::vector<Effect<Density>>& effects(std::size_t partition) const { return effects_.at(partition); }
+  // Whether the data the model was built from ran `option` from the symbolic state `symbols` (sorted
+  // symbol ids, as observed: per factor the most likely symbol that holds).
+  bool executed_from(OptionId option, const std::vector<int>& symbols) const {
+    if (option < 0 || static_cast<std::size_t>(option) >= executed_starts_.size()) return false;
+    const auto& starts = executed_starts_[static_cast<std::size_t>(option)];
+    return std::binary_search(starts.begin(), starts.end(), symbols);
+  }
   // The symbols outcome j of a partition asserts (factor order).
   const std::vector<int>& add_list(std::size_t partition, std::size_t outcome) const {
     return add_lists_.at(partition).at(outcome);
@@ -323,7 +330,7 @@ public:
     if constexpr (Archive::loading) link_feasibility();
     const Effect<Density> effect_prototype{{}, density, 0, 0, 0};
     for (auto& e : effects_) serialize_from_prototype(ar, e, effect_prototype);
-    ar(add_lists_, factors_);
+    ar(add_lists_, executed_starts_, factors_);
     vocabulary_.serialize(ar, density);
     ar(start_symbols_, goal_, actions_, report_);
     if constexpr (Archive::loading) {
@@ -359,6 +366,7 @@ private:
   std::vector<std::shared_ptr<const Precondition<Classifier>>> feasibility_;  // by option id
   std::vector<std::vector<Effect<Density>>> effects_;
   std::vector<std::vector<std::vector<int>>> add_lists_;
+  std::vector<std::vector<std::vector<int>>> executed_starts_;  // by option: sorted observed start states
   FactorSet factors_;
   Vocabulary<Density> vocabulary_;
   std::vector<int> start_symbols_;
@@ -646,6 +654,7 @@ public:
       const Index context_size = std::max(config_.grounding.prune_context, config_.symbols.samples);
       std::optional<ObservedData> observed;
       if (config_.grounding.evidence_rows > 0) observed.emplace(m.vocabulary_, m.factors_.size(), transitions, initiation);
+      record_executed_starts(m, transitions, observed ? &*observed : nullptr);
       parallel_for_in_order(by_size, threads, [&](Index i) {
         const auto k = static_cast<std::size_t>(i);
         Rng r = task_rng(seed, Stage::grounding, static_cast<std::uint64_t>(i));
@@ -698,6 +707,29 @@ private:
     } catch (const Error& e) {
       throw Error(fmt::format("Abstraction::build ({}, option {} partition {}): {}", stage, p.option, p.index, e.what()));
     }
+  }
+
+  // Per option, the symbolic states its transitions started in (SymbolicModel::executed_from), from
+  // the observed data when grounding observed them, else observed here.
+  static void record_executed_starts(Model& m, const TransitionData& transitions, const ObservedData* observed) {
+    std::vector<std::vector<int>> own;
+    if (!observed) own = observe_states(m.vocabulary_, m.factors_.size(), Points(transitions.states()));
+    std::vector<std::vector<std::vector<int>>> starts;
+    for (Index r = 0; r < transitions.size(); ++r) {
+      const auto o = static_cast<std::size_t>(transitions.option(r));
+      if (o >= starts.size()) starts.resize(o + 1);
+      const auto& per_factor = observed ? observed->states()[observed->transition_state(r)] : own[static_cast<std::size_t>(r)];
+      std::vector<int> symbols;
+      for (int id : per_factor)
+        if (id >= 0) symbols.push_back(id);
+      std::sort(symbols.begin(), symbols.end());
+      starts[o].push_back(std::move(symbols));
+    }
+    for (auto& s : starts) {
+      std::sort(s.begin(), s.end());
+      s.erase(std::unique(s.begin(), s.end()), s.end());
+    }
+    m.executed_starts_ = std::move(starts);
   }
 
   // A symbol's rows, one part per source: the reset states if it is a start symbol, and the end

@@ -49,8 +49,10 @@ struct ModelFidelity {
   // fails to run, or another outcome. impossible + these two = transitions_grounded - top1_hits.
   Index failure_favoured = 0, other_favoured = 0;
   // The same figures for the transitions whose option the data the model was learned from never
-  // executed from their symbolic start state (score_model's `learned_from`): there the model has only
-  // its classifiers' generalization and the partitions' own outcomes to go by.
+  // executed from their symbolic start state (score_model's `learned_from`, or the model's own record
+  // of them): there the model has only its classifiers' generalization and the partitions' own
+  // outcomes to go by. `novel_known`: whether either told which starts those were.
+  bool novel_known = false;
   Index novel_transitions = 0, novel_grounded = 0, novel_top1_hits = 0, novel_impossible = 0;
   double novel_log_probability_sum = 0;
 
@@ -75,6 +77,10 @@ struct ModelFidelity {
   }
   double effect_top1_accuracy() const { return ratio(top1_hits, transitions_grounded); }
   double novel_top1_accuracy() const { return ratio(novel_top1_hits, novel_grounded); }
+  // The share of the grounded transitions that start where the learned data never ran the option.
+  double novel_grounded_fraction() const {
+    return novel_known ? ratio(novel_grounded, transitions_grounded) : std::numeric_limits<double>::quiet_NaN();
+  }
   double novel_mean_log_probability() const {
     return novel_grounded > 0 ? novel_log_probability_sum / static_cast<double>(novel_grounded)
                               : std::numeric_limits<double>::quiet_NaN();
@@ -134,6 +140,12 @@ template <typename Model>
 concept ExposesPreconditions = requires(const Model& m, std::size_t p, const Points& states) {
   { m.partitions()[p].option } -> std::convertible_to<OptionId>;
   { m.precondition(p).probabilities(states) } -> std::convertible_to<Eigen::VectorXd>;
+};
+
+// A model that records which symbolic states its data ran each option from (SymbolicModel::executed_from).
+template <typename Model>
+concept RecordsExecutedStarts = requires(const Model& m, OptionId o, const std::vector<int>& symbols) {
+  { m.executed_from(o, symbols) } -> std::convertible_to<bool>;
 };
 
 template <typename Action>
@@ -237,6 +249,7 @@ ModelFidelity score_model(const Model& m, const InitiationData& initiation, cons
     }
   }
   out.causes_known = detail::ExposesPreconditions<Model>;
+  out.novel_known = learned_from != nullptr || detail::RecordsExecutedStarts<Model>;
 
   // Effects.
   if (transitions.size() > 0) {
@@ -262,7 +275,9 @@ ModelFidelity score_model(const Model& m, const InitiationData& initiation, cons
       auto start = starts[static_cast<std::size_t>(r)];
       const auto flags = detail::symbol_flags(start, symbols);
       std::sort(start.begin(), start.end());
-      const bool novel = learned_from && !executed.contains({o, start});
+      bool novel = false;
+      if (learned_from) novel = !executed.contains({o, start});
+      else if constexpr (detail::RecordsExecutedStarts<Model>) novel = !m.executed_from(o, start);
       out.novel_transitions += novel;
       std::vector<std::size_t> acts;
       for (std::size_t k : by_option[static_cast<std::size_t>(o)])
