@@ -253,7 +253,7 @@ int run(int argc, char** argv) {
     if (held_out) {
       dpa::OptionId options = 0;
       for (auto o : data.initiation.option_ids()) options = std::max<dpa::OptionId>(options, o + 1);
-      const auto f = dpa::agent::score_model(model, held_out->initiation, held_out->transitions, options, &data.transitions);
+      const auto f = dpa::agent::score_model(model, held_out->initiation, held_out->transitions, options);  // the model knows its starts
       fmt::print("held-out fidelity: preconditions balanced accuracy {:.3f} (recall {:.3f}, specificity {:.3f}) over {} "
                  "initiation rows; effects top-1 {:.3f}, mean ln p {:.3f}, {} of {} transitions grounded, {} impossible\n",
                  f.precondition_balanced_accuracy(), f.precondition_recall(), f.precondition_specificity(),

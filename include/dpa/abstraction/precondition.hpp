@@ -425,7 +425,7 @@ Precondition<Classifier> learn_feasibility(const TransitionData& transitions, co
   const PointsView init_states = initiation.states();
   std::vector<SampleSource> pos, neg, unseen_pos, unseen_neg;
   for (Index r : initiation.rows_of(option)) {
-    const bool fresh = previous && r >= previous_initiation;
+    const bool fresh = previous && config.keep_agreement > 0 && r >= previous_initiation;  // for the keep check
     (initiation.feasible(r) ? pos : neg).push_back({&init_states, r});
     if (fresh) (initiation.feasible(r) ? unseen_pos : unseen_neg).push_back({&init_states, r});
   }
