@@ -1,6 +1,6 @@
 // plan: reads a PPDDL domain and problem, plans in-process with the built-in determinized planner and
-// reports the plan (one action a line with its option), its probability, the simulated success rate
-// and the time each stage took.
+// reports the plan (one action a line with its option), its probability (of its actions, and of its
+// options as the world runs them), the simulated success rate and the time each stage took.
 //
 //   plan domain.ppddl problem.ppddl [--optimal | --fast] [--most-likely] [--simulate N] [--replan N]
 // When the exact success probability would carry more than --max-belief-states states (independent
@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <map>
 #include <string>
 #include <variant>
 #include <vector>
@@ -120,6 +121,25 @@ int run(int argc, char** argv) {
       fmt::print("open-loop success probability: not computed exactly, the distribution over states after step {} holds "
                  "more than {} states (--max-belief-states); estimated by {} Monte Carlo runs below\n",
                  overflow.step + 1, overflow.max_states, simulate);
+    }
+    // The plan's options as the world runs them: another action of an option may carry a branch its
+    // planned action does not (pl::option_success_probability). Only where every action names its option.
+    std::vector<std::size_t> option_of(task.action_count());
+    std::map<std::string, std::size_t> option_ids;
+    bool options_known = true;
+    for (std::size_t a = 0; a < task.action_count() && options_known; ++a) {
+      const std::string label = option_label(task.actions[a]);
+      options_known = label != "-";
+      option_of[a] = option_ids.emplace(label, option_ids.size()).first->second;
+    }
+    if (options_known && std::holds_alternative<double>(exact)) {
+      const auto by_options = pl::try_option_success_probability(task, *plan, option_of, max_belief_states);
+      if (const double* p = std::get_if<double>(&by_options))
+        fmt::print("open-loop success probability of its options (exact) {:.4f}\n", *p);
+      else
+        fmt::print("open-loop success probability of its options: not computed, the distribution over states after step "
+                   "{} holds more than {} states (--max-belief-states)\n",
+                   std::get<pl::BeliefOverflow>(by_options).step + 1, max_belief_states);
     }
     fmt::print("search: {} expanded, {} generated, {} evaluated\n", stats.expanded, stats.generated, stats.evaluated);
 

@@ -222,7 +222,7 @@ const std::vector<std::string>& metric_columns() {
   static const std::vector<std::string> columns{
       "success", "success_rate", "replan_success_rate",                                   // the score
       "options", "transitions", "initiation", "symbols", "actions",                      // what was learnt
-      "goal_symbols", "task_plan_length", "task_plan_probability",                       // the task
+      "goal_symbols", "task_plan_length", "task_plan_probability", "task_option_probability",  // the task
       "target_plan_length", "target_attempts", "targets_untranslated", "targets_unsolved",  // exploration
       "targets_out_of_budget", "targets_at_start", "searches_out_of_time",
       "check_not_initiable", "check_goal_symbols_unmet", "check_goal_not_implied",        // why check runs failed
@@ -247,6 +247,7 @@ void fill(dpa::agent::CycleRecord& rec, const CycleReport& r) {
       .set("goal_symbols", r.goal_symbols)
       .set("task_plan_length", r.task_plan_found ? static_cast<long long>(r.task_plan.size()) : -1LL)
       .set("task_plan_probability", r.task_plan_probability)
+      .set("task_option_probability", r.task_option_probability)
       .set("target_plan_length", r.exploration_plan.size())
       .set("target_attempts", r.target_attempts)
       .set("targets_untranslated", r.targets_untranslated)
@@ -306,11 +307,15 @@ std::string one_line(const CycleReport& r) {
                : "";
   if (r.reach.replays > 0)
     fidelity += fmt::format(" reach {}/{} {:.2f}", r.reach.reached, r.reach.replays, r.reach.mean_distance());
+  // The probability of ω^g's options, where other actions of its options carry branches its actions do not.
+  const std::string options_p = std::abs(r.task_option_probability - r.task_plan_probability) >= 0.005
+                                    ? fmt::format(" (options {:.2f})", r.task_option_probability)
+                                    : "";
   return fmt::format("cycle {:>2}: options {:>2} transitions {:>6} symbols {:>3} actions {:>4} | ω^EX {:>2}{} | ω^g {} | "
                      "success {} ({}/{} runs, replanning {}/{}){}{} | {:.1f}s{}",
                      r.cycle + 1, r.options, r.transitions, r.symbols, r.actions, r.exploration_plan.size(), no_exploration,
-                     r.task_plan_found ? fmt::format("{:>2} options{} p {:.2f}", r.task_plan.size(), r.goal_translated ? "*" : " ",
-                                                     r.task_plan_probability)
+                     r.task_plan_found ? fmt::format("{:>2} options{} p {:.2f}{}", r.task_plan.size(), r.goal_translated ? "*" : " ",
+                                                     r.task_plan_probability, options_p)
                                        : (r.goal_symbols ? "no plan           " : "no goal           "),
                      r.success() ? "yes" : "no ", r.check_successes, r.check_runs, r.replan_successes, r.replan_runs,
                      failures, fidelity, r.seconds.total, out_of_time);
@@ -601,6 +606,8 @@ std::string fidelity_summary(const dpa::agent::Results& results, const fs::path&
   const auto& g = results.grid();
   for (const char* c : {"pre_balanced_accuracy", "effect_top1", "calibration_error", "reach_fraction"})
     if (dpa::agent::detail::position_of(g.columns, c) < 0) return {};
+  // The model's probability of ω^g's options where the grid recorded it, else of its actions (older grids).
+  const bool option_level = dpa::agent::detail::position_of(g.columns, "task_option_probability") >= 0;
   std::string table =
       "| domain | strategy | preconditions: balanced accuracy | effects: top-1 | effects: mean ln p | effects: grounded | "
       "ω^g: abs(p − f) | ω^g: Brier | ω^EX reached its target |\n|---|---|---|---|---|---|---|---|---|\n";
@@ -619,7 +626,8 @@ std::string fidelity_summary(const dpa::agent::Results& results, const fs::path&
         if (k.domain != di || k.strategy != si) continue;
         const double err = results.number(k, "calibration_error");
         if (std::isfinite(err)) {
-          const double p = results.number(k, "task_plan_probability"), f = results.number(k, "success_rate");
+          const double p = results.number(k, option_level ? "task_option_probability" : "task_plan_probability"),
+                       f = results.number(k, "success_rate");
           brier += f * (1 - p) * (1 - p) + (1 - f) * p * p;
           ++runs;
         }

@@ -48,10 +48,10 @@ Loop make_loop() {
 
 // What a cycle reports, without its wall times.
 std::string outcome(const CycleReport& r) {
-  return fmt::format("{} {} {} {} {} {} {} | {} {} {} | {} {:.17g} {}/{} {}/{} | {:.17g} {:.17g} {}", r.cycle, r.options,
+  return fmt::format("{} {} {} {} {} {} {} | {} {} {} | {} {:.17g} {:.17g} {}/{} {}/{} | {:.17g} {:.17g} {}", r.cycle, r.options,
                      r.transitions, r.initiation, r.partitions, r.symbols, r.actions, fmt::join(r.exploration_plan, ","),
                      r.target_attempts, fmt::join(r.target_symbols, ","), fmt::join(r.task_plan, ","),
-                     r.task_plan_probability, r.check_successes, r.check_runs, r.replan_successes, r.replan_runs,
+                     r.task_plan_probability, r.task_option_probability, r.check_successes, r.check_runs, r.replan_successes, r.replan_runs,
                      r.fidelity.precondition_balanced_accuracy(), r.fidelity.effect_top1_accuracy(), r.reach.replays);
 }
 

@@ -325,7 +325,9 @@ TEST_CASE("The loop scores each cycle's model on the next cycle's data; a determ
   CHECK(last.reach.target_distance > 0);
   // The deterministic world is what the model says: its plan probability is the observed fraction.
   REQUIRE(last.task_plan_found);
-  CHECK(last.calibration_error() == Approx(std::abs(last.task_plan_probability - last.success_rate())));
+  // Its options add no branch there either: every outcome is the planned one.
+  CHECK(last.task_option_probability == Approx(last.task_plan_probability));
+  CHECK(last.calibration_error() == Approx(std::abs(last.task_option_probability - last.success_rate())));
 }
 
 }  // namespace test_fidelity

@@ -106,4 +106,44 @@ TEST_CASE("The exact success probability stops at its bound on the states it car
   CHECK_THROWS_WITH(pl::success_probability(task, *plan, 1'000), Catch::Contains("more than 1000"));
 }
 
+TEST_CASE("The options' probability follows branches the plan's actions do not, and skips options that cannot start",
+          "[planning][simulate]") {
+  // Option 0: pull (the lever ends low 0.6, high 0.4). Option 1: pass, one action per lever position
+  // (low: always through; high: half the time). Option 2: wait, which only the high lever allows.
+  auto m = dpa::test::model_from_text(R"((define (domain Lever)
+    (:predicates (start) (low) (high) (through))
+    (:action pull :parameters () :precondition (start)
+      :effect (and (not (start)) (probabilistic 0.6 (low) 0.4 (high))))
+    (:action pass-low :parameters () :precondition (low) :effect (through))
+    (:action pass-high :parameters () :precondition (high) :effect (probabilistic 0.5 (through)))
+    (:action wait :parameters () :precondition (high) :effect (high))))",
+                                      "(define (problem p) (:domain Lever) (:init (start)) (:goal (through)))");
+  pl::Task task = pl::compile(m.domain, m.problem);
+  auto id = [&](const std::string& name) {
+    for (std::size_t a = 0; a < task.action_count(); ++a)
+      if (task.actions[a].name == name) return a;
+    FAIL("no action " << name);
+    return std::size_t{0};
+  };
+  std::vector<std::size_t> option_of(task.action_count());
+  option_of[id("pull")] = 0, option_of[id("pass-low")] = option_of[id("pass-high")] = 1, option_of[id("wait")] = 2;
+  pl::Plan plan;
+  plan.actions = {id("pull"), id("pass-low")};
+  plan.outcomes = {0, 0};
+  // The actions: only the low branch. The options: the high branch passes half the time as well.
+  CHECK(pl::success_probability(task, plan) == Approx(0.6));
+  CHECK(pl::option_success_probability(task, plan, option_of) == Approx(0.6 + 0.4 * 0.5));
+  // With wait in between: the actions fail in both branches (wait cannot run low, pass-low cannot run
+  // high); the options skip wait where the lever is low, as the world skips an option that cannot start.
+  plan.actions = {id("pull"), id("wait"), id("pass-low")};
+  plan.outcomes = {0, 0, 0};
+  CHECK(pl::success_probability(task, plan) == Approx(0.0));
+  CHECK(pl::option_success_probability(task, plan, option_of) == Approx(0.6 + 0.4 * 0.5));
+  // Every action its own option: nothing carries a branch the plan's actions do not, only the skip.
+  const std::vector<std::size_t> apart{0, 1, 2, 3};
+  CHECK(pl::option_success_probability(task, plan, apart) == Approx(0.6));
+  CHECK_THROWS_WITH(pl::option_success_probability(task, plan, std::vector<std::size_t>{0, 1}),
+                    Catch::Contains("option_of names the options of 2 actions, the task has 4"));
+}
+
 }  // namespace test_simulate

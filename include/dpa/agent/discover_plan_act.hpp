@@ -135,7 +135,10 @@ struct CycleReport {
   std::vector<OptionId> task_plan;
   std::vector<std::string> task_plan_names;
   bool task_plan_found = false;
-  double task_plan_probability = 0;  // in the model, exact
+  double task_plan_probability = 0;  // in the model, exact: of ω^g's actions
+  // Of its options, run as the check runs them (planning::option_success_probability): where an
+  // outcome leaves the plan's next action inapplicable, another action of that option may carry on.
+  double task_option_probability = 0;
   int check_runs = 0, check_successes = 0;
   std::vector<PlanTrace> check_traces;  // one per open-loop check run: where ω^g parted from the model
   int replan_runs = 0, replan_successes = 0;
@@ -144,9 +147,10 @@ struct CycleReport {
   // the previous cycle's ω^EX, replayed at the start of collection, reached its target symbols.
   ModelFidelity fidelity;
   ExplorationReach reach;
-  // |model probability of ω^g − fraction of the open-loop runs that reached the goal|; NaN without ω^g.
+  // |model probability of ω^g's options − fraction of the open-loop runs that reached the goal|; NaN
+  // without ω^g. The options' probability, since the check runs run options, not actions.
   double calibration_error() const {
-    return task_plan_found && check_runs > 0 ? std::abs(task_plan_probability - success_rate())
+    return task_plan_found && check_runs > 0 ? std::abs(task_option_probability - success_rate())
                                              : std::numeric_limits<double>::quiet_NaN();
   }
   bool success() const { return check_successes > 0; }  // the published driver's score
@@ -524,6 +528,9 @@ private:
     r.task_plan = task_plan_;
     r.task_plan_names = names_of(task_plan_);
     r.task_plan_probability = planning::success_probability(*task_, *plan);
+    std::vector<std::size_t> option_of(task_->action_count());
+    for (std::size_t a = 0; a < option_of.size(); ++a) option_of[a] = m.option_of(a);
+    r.task_option_probability = planning::option_success_probability(*task_, *plan, option_of);
     task_plan_bits_ = std::move(plan);
   }
 

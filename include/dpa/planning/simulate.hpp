@@ -1,5 +1,5 @@
 // Executing plans in the PPDDL model: the exact and the Monte Carlo probability that an open-loop plan
-// reaches the goal, and an FF-Replan executor that replans whenever the sampled outcome is not the one
+// reaches the goal (of its actions, or of its options as the world runs them), and an FF-Replan executor that replans whenever the sampled outcome is not the one
 // the plan expected. Together they say how far to trust a plan found in the determinization.
 #pragma once
 
@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <map>
 #include <optional>
+#include <span>
 #include <variant>
 #include <vector>
 
@@ -18,7 +19,7 @@
 
 namespace dpa::planning {
 
-// Open-loop semantics shared by every function here: before each step the goal is tested (execution
+// Open-loop semantics shared by every function here but the options' probability: before each step the goal is tested (execution
 // stops as soon as it holds); a step whose action is not applicable fails the run; otherwise one
 // outcome is drawn (or "nothing happens" with the remaining probability). The run succeeds when the
 // goal holds, at the latest after the last step.
@@ -141,6 +142,73 @@ inline double success_probability(const Task& task, const Plan& plan, std::size_
   if (const auto* overflow = std::get_if<BeliefOverflow>(&result))
     fail("planning::success_probability: the distribution over states after step {} of the plan holds more than {} "
          "states (max_states); estimate the probability with planning::simulate instead",
+         overflow->step + 1, overflow->max_states);
+  return std::get<double>(result);
+}
+
+// The exact probability that the plan's options, run open-loop as the world runs them, reach the
+// goal. Each step runs the plan's action where it applies; where it does not, one of the other actions
+// of its option that apply (each equally likely: the model does not say which of its overlapping
+// partitions holds); where none applies the option cannot start and is skipped, as options::execute_plan
+// skips it. So a branch the plan's actions did not foresee still counts where the option's other
+// actions carry it on. option_of[a] names action a's option. The same bound as try_success_probability.
+inline std::variant<double, BeliefOverflow> try_option_success_probability(const Task& task, const Plan& plan,
+                                                                          std::span<const std::size_t> option_of,
+                                                                          std::size_t max_states = default_max_belief_states) {
+  detail::check_plan(task, plan);
+  if (max_states == 0) fail("planning::option_success_probability: max_states must be >= 1");
+  if (option_of.size() != task.action_count())
+    fail("planning::option_success_probability: option_of names the options of {} actions, the task has {}",
+         option_of.size(), task.action_count());
+  std::map<std::size_t, std::vector<std::size_t>> members;  // the actions of each of the plan's options
+  for (std::size_t a : plan.actions) members.emplace(option_of[a], std::vector<std::size_t>{});
+  for (std::size_t a = 0; a < option_of.size(); ++a)
+    if (auto it = members.find(option_of[a]); it != members.end()) it->second.push_back(a);
+  std::map<StateBits, double> belief{{task.init, 1.0}};
+  double reached = 0;
+  std::vector<Word> next(task.words());
+  std::vector<std::size_t> applicable;
+  for (std::size_t k = 0; k <= plan.size(); ++k) {
+    std::map<StateBits, double> after;
+    for (const auto& [s, p] : belief) {
+      if (task.is_goal(s.data())) {
+        reached += p;
+        continue;
+      }
+      if (k == plan.size()) continue;  // the plan ended short of the goal
+      applicable.clear();
+      if (task.applicable(s.data(), plan.actions[k])) applicable.push_back(plan.actions[k]);
+      else
+        for (std::size_t a : members.at(option_of[plan.actions[k]]))
+          if (task.applicable(s.data(), a)) applicable.push_back(a);
+      if (applicable.empty()) {
+        after[s] += p;  // skipped
+        continue;
+      }
+      const double share = p / static_cast<double>(applicable.size());
+      for (std::size_t a : applicable) {
+        const auto& act = task.actions[a];
+        for (std::size_t o = 0; o < act.outcomes.size(); ++o) {
+          if (!(act.outcomes[o].probability > 0)) continue;
+          task.apply(s.data(), a, o, next.data());
+          after[next] += share * act.outcomes[o].probability;
+        }
+        if (act.noop_probability > 0) after[s] += share * act.noop_probability;
+      }
+      if (after.size() > max_states) return BeliefOverflow{k, max_states};
+    }
+    belief.swap(after);
+  }
+  return reached;
+}
+
+// The same, with an overflow as a dpa::Error naming the bound.
+inline double option_success_probability(const Task& task, const Plan& plan, std::span<const std::size_t> option_of,
+                                         std::size_t max_states = default_max_belief_states) {
+  const auto result = try_option_success_probability(task, plan, option_of, max_states);
+  if (const auto* overflow = std::get_if<BeliefOverflow>(&result))
+    fail("planning::option_success_probability: the distribution over states after step {} of the plan holds more "
+         "than {} states (max_states)",
          overflow->step + 1, overflow->max_states);
   return std::get<double>(result);
 }
