@@ -1,6 +1,7 @@
 // Executing plans in the PPDDL model: the exact and the Monte Carlo probability that an open-loop plan
-// reaches the goal (of its actions, or of its options as the world runs them), and an FF-Replan executor that replans whenever the sampled outcome is not the one
-// the plan expected. Together they say how far to trust a plan found in the determinization.
+// reaches the goal (of its actions, or of its options as the world runs them), and an FF-Replan
+// executor that replans whenever the sampled outcome is not the one the plan expected. Together they
+// say how far to trust a plan found in the determinization.
 #pragma once
 
 #include <cmath>
@@ -19,10 +20,10 @@
 
 namespace dpa::planning {
 
-// Open-loop semantics shared by every function here but the options' probability: before each step the goal is tested (execution
-// stops as soon as it holds); a step whose action is not applicable fails the run; otherwise one
-// outcome is drawn (or "nothing happens" with the remaining probability). The run succeeds when the
-// goal holds, at the latest after the last step.
+// Open-loop semantics shared by every function here but the options' probability: before each step the
+// goal is tested (execution stops as soon as it holds); a step whose action is not applicable fails the
+// run; otherwise one outcome is drawn (or "nothing happens" with the remaining probability). The run
+// succeeds when the goal holds, at the latest after the last step.
 
 namespace detail {
 
@@ -102,6 +103,51 @@ struct BeliefOverflow {
   std::size_t max_states = 0;  // the bound that was exceeded
 };
 
+namespace detail {
+
+// Carries the distribution over states along the plan. At step k, step_actions(s, k, actions) fills the
+// actions that run in state s, each equally likely, and says what becomes of s if it fills none: true,
+// the step is skipped (s stays); false, the run fails. Returns the probability of reaching the goal.
+template <typename StepActions>
+std::variant<double, BeliefOverflow> carry_belief(const Task& task, const Plan& plan, std::size_t max_states,
+                                                  StepActions&& step_actions) {
+  std::map<StateBits, double> belief{{task.init, 1.0}};
+  double reached = 0;
+  std::vector<Word> next(task.words());
+  std::vector<std::size_t> actions;
+  for (std::size_t k = 0; k <= plan.size(); ++k) {
+    std::map<StateBits, double> after;
+    for (const auto& [s, p] : belief) {
+      if (task.is_goal(s.data())) {
+        reached += p;
+        continue;
+      }
+      if (k == plan.size()) continue;  // the plan ended short of the goal
+      actions.clear();
+      const bool skip_if_none = step_actions(s, k, actions);
+      if (actions.empty()) {
+        if (skip_if_none) after[s] += p;
+        continue;
+      }
+      const double share = p / static_cast<double>(actions.size());
+      for (std::size_t a : actions) {
+        const auto& act = task.actions[a];
+        for (std::size_t o = 0; o < act.outcomes.size(); ++o) {
+          if (!(act.outcomes[o].probability > 0)) continue;
+          task.apply(s.data(), a, o, next.data());
+          after[next] += share * act.outcomes[o].probability;
+        }
+        if (act.noop_probability > 0) after[s] += share * act.noop_probability;
+      }
+      if (after.size() > max_states) return BeliefOverflow{k, max_states};
+    }
+    belief.swap(after);
+  }
+  return reached;
+}
+
+}  // namespace detail
+
 // The exact probability that the open-loop plan succeeds, by carrying the distribution over states
 // along the plan, or the step at which that distribution outgrows `max_states` (then the caller can
 // estimate the probability by simulate() instead). Plans from the abstraction stay small because
@@ -110,29 +156,11 @@ inline std::variant<double, BeliefOverflow> try_success_probability(const Task& 
                                                                    std::size_t max_states = default_max_belief_states) {
   detail::check_plan(task, plan);
   if (max_states == 0) fail("planning::success_probability: max_states must be >= 1");
-  std::map<StateBits, double> belief{{task.init, 1.0}};
-  double reached = 0;
-  std::vector<Word> next(task.words());
-  for (std::size_t k = 0; k <= plan.size(); ++k) {
-    std::map<StateBits, double> after;
-    for (const auto& [s, p] : belief) {
-      if (task.is_goal(s.data())) {
-        reached += p;
-        continue;
-      }
-      if (k == plan.size() || !task.applicable(s.data(), plan.actions[k])) continue;  // the run fails
-      const auto& act = task.actions[plan.actions[k]];
-      for (std::size_t o = 0; o < act.outcomes.size(); ++o) {
-        if (!(act.outcomes[o].probability > 0)) continue;
-        task.apply(s.data(), plan.actions[k], o, next.data());
-        after[next] += p * act.outcomes[o].probability;
-      }
-      if (act.noop_probability > 0) after[s] += p * act.noop_probability;
-      if (after.size() > max_states) return BeliefOverflow{k, max_states};
-    }
-    belief.swap(after);
-  }
-  return reached;
+  return detail::carry_belief(task, plan, max_states,
+                              [&](const StateBits& s, std::size_t k, std::vector<std::size_t>& run) {
+    if (task.applicable(s.data(), plan.actions[k])) run.push_back(plan.actions[k]);
+    return false;  // an inapplicable action fails the run
+  });
 }
 
 // The exact probability; a distribution over more than `max_states` states is a dpa::Error naming
@@ -164,42 +192,14 @@ inline std::variant<double, BeliefOverflow> try_option_success_probability(const
   for (std::size_t a : plan.actions) members.emplace(option_of[a], std::vector<std::size_t>{});
   for (std::size_t a = 0; a < option_of.size(); ++a)
     if (auto it = members.find(option_of[a]); it != members.end()) it->second.push_back(a);
-  std::map<StateBits, double> belief{{task.init, 1.0}};
-  double reached = 0;
-  std::vector<Word> next(task.words());
-  std::vector<std::size_t> applicable;
-  for (std::size_t k = 0; k <= plan.size(); ++k) {
-    std::map<StateBits, double> after;
-    for (const auto& [s, p] : belief) {
-      if (task.is_goal(s.data())) {
-        reached += p;
-        continue;
-      }
-      if (k == plan.size()) continue;  // the plan ended short of the goal
-      applicable.clear();
-      if (task.applicable(s.data(), plan.actions[k])) applicable.push_back(plan.actions[k]);
-      else
-        for (std::size_t a : members.at(option_of[plan.actions[k]]))
-          if (task.applicable(s.data(), a)) applicable.push_back(a);
-      if (applicable.empty()) {
-        after[s] += p;  // skipped
-        continue;
-      }
-      const double share = p / static_cast<double>(applicable.size());
-      for (std::size_t a : applicable) {
-        const auto& act = task.actions[a];
-        for (std::size_t o = 0; o < act.outcomes.size(); ++o) {
-          if (!(act.outcomes[o].probability > 0)) continue;
-          task.apply(s.data(), a, o, next.data());
-          after[next] += share * act.outcomes[o].probability;
-        }
-        if (act.noop_probability > 0) after[s] += share * act.noop_probability;
-      }
-      if (after.size() > max_states) return BeliefOverflow{k, max_states};
-    }
-    belief.swap(after);
-  }
-  return reached;
+  return detail::carry_belief(task, plan, max_states,
+                              [&](const StateBits& s, std::size_t k, std::vector<std::size_t>& run) {
+    if (task.applicable(s.data(), plan.actions[k])) run.push_back(plan.actions[k]);
+    else
+      for (std::size_t a : members.at(option_of[plan.actions[k]]))
+        if (task.applicable(s.data(), a)) run.push_back(a);
+    return true;  // an option none of whose actions applies is skipped
+  });
 }
 
 // The same, with an overflow as a dpa::Error naming the bound.
