@@ -104,6 +104,12 @@ TEST_CASE("The exact success probability stops at its bound on the states it car
   REQUIRE(std::holds_alternative<pl::BeliefOverflow>(beyond));
   CHECK(std::get<pl::BeliefOverflow>(beyond).step == 1);  // 256 states fit after the first step, 65,536 do not
   CHECK_THROWS_WITH(pl::success_probability(task, *plan, 1'000), Catch::Contains("more than 1000"));
+  // The options' figure carries the same states here (every action is its own option) and stops alike.
+  const std::vector<std::size_t> own{0, 1};
+  const auto options_beyond = pl::try_option_success_probability(task, *plan, own, 1'000);
+  REQUIRE(std::holds_alternative<pl::BeliefOverflow>(options_beyond));
+  CHECK(std::get<pl::BeliefOverflow>(options_beyond).step == 1);
+  CHECK(std::get<double>(pl::try_option_success_probability(task, *plan, own, 70'000)) == Approx(1.0));
 }
 
 TEST_CASE("The options' probability follows branches the plan's actions do not, and skips options that cannot start",

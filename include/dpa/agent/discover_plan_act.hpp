@@ -14,6 +14,7 @@
 #include <string>
 #include <type_traits>
 #include <utility>
+#include <variant>
 #include <vector>
 
 #include <fmt/format.h>
@@ -138,6 +139,7 @@ struct CycleReport {
   double task_plan_probability = 0;  // in the model, exact: of ω^g's actions
   // Of its options, run as the check runs them (planning::option_success_probability): where an
   // outcome leaves the plan's next action inapplicable, another action of that option may carry on.
+  // NaN where its distribution over states outgrew the bound.
   double task_option_probability = 0;
   int check_runs = 0, check_successes = 0;
   std::vector<PlanTrace> check_traces;  // one per open-loop check run: where ω^g parted from the model
@@ -530,7 +532,11 @@ private:
     r.task_plan_probability = planning::success_probability(*task_, *plan);
     std::vector<std::size_t> option_of(task_->action_count());
     for (std::size_t a = 0; a < option_of.size(); ++a) option_of[a] = m.option_of(a);
-    r.task_option_probability = planning::option_success_probability(*task_, *plan, option_of);
+    // More branches than the actions' figure carries: past the bound it is not computed (NaN), and the
+    // cycle's calibration with it, rather than ending the run.
+    const auto by_options = planning::try_option_success_probability(*task_, *plan, option_of);
+    const double* p = std::get_if<double>(&by_options);
+    r.task_option_probability = p ? *p : std::numeric_limits<double>::quiet_NaN();
     task_plan_bits_ = std::move(plan);
   }
 
